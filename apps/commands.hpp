@@ -1,0 +1,39 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The subcommand table: each subcommand lives in its own file and registers its options and action.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <stdexcept>
+#include <string>
+
+namespace clumpkit::app {
+
+/// Bad input from the user (arguments, files): reported with exit code 2.
+class InputError : public std::runtime_error {
+public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Each sets up `sub` (options, description) and its callback. The callback may throw; main() maps
+/// input errors (clumpkit::app::InputError, clump::Error, dem::Error) to exit code 2.
+void setupMakeStones(CLI::App& sub);
+void setupMesh2Clump(CLI::App& sub);
+void setupRun(CLI::App& sub);
+void setupAccuracy(CLI::App& sub);
+
+struct Command {
+  const char* name;
+  const char* summary;
+  void (*setup)(CLI::App&);
+};
+
+inline const Command kCommands[] = {
+    {"make-stones", "Generate seeded synthetic stone meshes (STL, OBJ, PLY) of known volume", setupMakeStones},
+    {"mesh2clump", "Convert a mesh (or a folder of meshes) into a clump template, with measured fidelity",
+     setupMesh2Clump},
+    {"run", "Run a DEM scene (JSON) and write energy, trajectories and VTU frames", setupRun},
+    {"accuracy", "Run the integrator accuracy suite and write CSV and SVG of error against cost", setupAccuracy},
+};
+
+}  // namespace clumpkit::app

@@ -1,0 +1,29 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// A one-line progress report for long runs: stage, done/total, rate and time left.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+namespace clumpkit::app {
+
+class Progress {
+public:
+  /// `unit` names what is counted ("stones", "steps", "gyrations").
+  Progress(std::string stage, std::int64_t total, std::string unit);
+  /// Prints at most a few times a second (and always when done == total); `extra` is appended.
+  void update(std::int64_t done, const std::string& extra = "");
+  /// Ends the line with the total elapsed time.
+  void finish(const std::string& extra = "");
+  double elapsedSeconds() const;
+
+private:
+  std::string stage_, unit_;
+  std::int64_t total_;
+  std::chrono::steady_clock::time_point start_, last_print_;
+  bool printed_ = false;
+  bool is_terminal_ = false;
+};
+
+}  // namespace clumpkit::app

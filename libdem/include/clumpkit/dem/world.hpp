@@ -1,0 +1,191 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The dynamics world: rigid clumps of spheres, walls, contacts and the time step.
+// Units: SI throughout (m, kg, s, N). Quaternions are written (w, x, y, z) and rotate body into world.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cstdint>
+#include <iosfwd>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace clumpkit::dem {
+
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+using Quat = Eigen::Quaterniond;  // note: Eigen's constructor order is (w, x, y, z)
+
+/// Configuration and I/O errors. The message names the offending key, JSON path or file.
+class Error : public std::runtime_error {
+public:
+  using std::runtime_error::runtime_error;
+};
+
+using ShapeId = std::int32_t;
+using MaterialId = std::int32_t;
+using ClumpId = std::int32_t;
+using WallId = std::int32_t;
+
+enum class ContactLaw { Linear, Hertz };
+
+struct MaterialDef {
+  std::string name;
+  double density = 2650.0;               ///< kg/m^3
+  ContactLaw contact = ContactLaw::Linear;
+  double normal_stiffness = 1e6;         ///< N/m (linear)
+  double tangential_stiffness = 5e5;     ///< N/m (linear)
+  double youngs_modulus = 1e9;           ///< Pa (hertz)
+  double poisson_ratio = 0.25;           ///< (hertz)
+  double friction = 0.5;                 ///< Coulomb coefficient
+  double restitution = 0.5;              ///< normal coefficient of restitution, sets the dashpot
+  double rolling_friction = 0.0;         ///< EPSD rolling resistance coefficient, 0 = off
+  double local_damping = 0.0;            ///< PFC local (non-viscous) damping, 0 = off
+};
+
+struct SphereDef {
+  Vec3 center = Vec3::Zero();  ///< template frame, m
+  double radius = 0.0;         ///< m
+};
+
+/// A rigid shape stored once; clumps refer to it. Mass properties are per unit density unless `mass` is
+/// given (> 0), in which case `mass` and `inertia` are absolute and the material density is not used.
+struct ClumpShapeDef {
+  std::string name;
+  std::vector<SphereDef> spheres;              ///< template frame, m
+  double volume = 0.0;                         ///< m^3; <= 0: computed from the union of the spheres
+  Vec3 centroid = Vec3::Zero();                ///< template frame (used when volume > 0 or mass > 0)
+  Mat3 inertia_per_density = Mat3::Zero();     ///< about the centroid, template frame, m^5
+  double mass = 0.0;                           ///< kg, > 0 overrides density * volume
+  Mat3 inertia = Mat3::Zero();                 ///< kg m^2 about the centroid, template frame (with mass)
+};
+
+struct ClumpDef {
+  ShapeId shape = 0;
+  MaterialId material = 0;
+  Vec3 position = Vec3::Zero();                ///< world position of the centre of mass
+  Quat orientation = Quat::Identity();         ///< rotates the template frame into the world
+  Vec3 velocity = Vec3::Zero();                ///< world frame
+  Vec3 angular_velocity = Vec3::Zero();        ///< world frame
+};
+
+enum class WallType { Plane, Disk, Cylinder };
+enum class WallMotion { Fixed, Velocity, Rotation, Servo };
+
+struct WallDef {
+  WallType type = WallType::Plane;
+  MaterialId material = 0;
+  Vec3 point = Vec3::Zero();       ///< plane/disk: a point on it; cylinder: a point on the axis
+  Vec3 normal = Vec3::UnitZ();     ///< plane/disk: side the particles are on; cylinder: the axis
+  double radius = 0.0;             ///< disk radius, or cylinder radius (particles inside)
+  WallMotion motion = WallMotion::Fixed;
+  Vec3 velocity = Vec3::Zero();           ///< Velocity: translation, m/s
+  Vec3 angular_velocity = Vec3::Zero();   ///< Rotation: about `point`, rad/s
+  // Servo: moves along `normal` to hold a target force (N) or pressure (Pa, force over `servo_area`).
+  double servo_target_force = 0.0;
+  double servo_gain = 0.5;                ///< alpha < 1 in PFC's G = alpha A / (k_n N_c dt)
+  double servo_max_speed = 1.0;           ///< m/s cap
+};
+
+/// Current state of a wall (pose may be driven by the application between steps).
+struct WallState {
+  WallDef def;
+  Vec3 point = Vec3::Zero();
+  Vec3 normal = Vec3::UnitZ();
+  Vec3 velocity = Vec3::Zero();
+  Vec3 angular_velocity = Vec3::Zero();
+  Vec3 force = Vec3::Zero();  ///< total force the particles exert on the wall at the last step
+  double work = 0.0;          ///< work done by the wall on the particles so far, J
+};
+
+struct WorldDef {
+  Vec3 gravity = Vec3(0.0, 0.0, -9.81);
+  double time_step = 0.0;          ///< s; <= 0 picks a stable step automatically (see stableTimeStep)
+  double time_step_safety = 0.2;   ///< fraction of the critical step used by "auto"
+  double verlet_skin = 0.0;        ///< m; <= 0: 0.2 x the smallest sphere radius
+  double max_overlap_ratio = 0.5;  ///< a sphere overlap beyond this fraction of the radius fails the run
+  int threads = 1;                 ///< OpenMP threads for the force and integration loops
+};
+
+struct StepStats {
+  std::int64_t step = 0;
+  int contacts = 0;                ///< sphere-sphere plus sphere-wall contacts in force
+  double max_overlap_ratio = 0.0;  ///< largest overlap / smaller radius this step
+  bool non_finite = false;         ///< a NaN or infinite value appeared
+  int bad_clump = -1;              ///< clump with the non-finite value or largest overlap
+  bool rebuilt_neighbours = false;
+};
+
+struct EnergyReport {
+  double kinetic_translational = 0.0, kinetic_rotational = 0.0, potential_gravity = 0.0, elastic = 0.0;
+  double dissipated_damping = 0.0, dissipated_friction = 0.0, wall_work = 0.0;
+  Vec3 momentum = Vec3::Zero();
+  Vec3 angular_momentum = Vec3::Zero();  ///< about the world origin, spin plus orbital
+  double total() const { return kinetic_translational + kinetic_rotational + potential_gravity + elastic; }
+};
+
+struct ContactInfo {
+  ClumpId a = -1, b = -1;   ///< b = -1 - wall index for sphere-wall contacts
+  int sphere_a = -1, sphere_b = -1;  ///< global member-sphere indices (sphere_b = -1 for walls)
+  Vec3 point = Vec3::Zero();
+  Vec3 force = Vec3::Zero();  ///< force on a
+  double overlap = 0.0;
+};
+
+class World {
+public:
+  explicit World(const WorldDef& def = {});
+  ~World();
+  World(World&&) noexcept;
+  World& operator=(World&&) noexcept;
+
+  /// Each add validates its definition and throws Error saying what is wrong.
+  MaterialId addMaterial(const MaterialDef& def);
+  ShapeId addShape(const ClumpShapeDef& def);
+  ClumpId addClump(const ClumpDef& def);
+  WallId addWall(const WallDef& def);
+
+  /// Advances one step: kick, drift, broad phase, narrow phase, forces, kick. Never throws.
+  StepStats step();
+
+  /// The step in use (after "auto" resolution) and the stability estimate it is compared to.
+  double timeStep() const;
+  double stableTimeStep() const;
+  double time() const;
+  std::int64_t stepCount() const;
+
+  int numClumps() const;
+  int numSpheres() const;
+  int numWalls() const;
+  Vec3 position(ClumpId id) const;
+  Quat orientation(ClumpId id) const;
+  Vec3 velocity(ClumpId id) const;           ///< synchronised to time()
+  Vec3 angularVelocity(ClumpId id) const;    ///< world frame, synchronised to time()
+  Vec3 angularMomentum(ClumpId id) const;    ///< world frame, about the clump's centre of mass
+  double mass(ClumpId id) const;
+  Vec3 principalMoments(ClumpId id) const;
+  Vec3 force(ClumpId id) const;              ///< total contact + gravity force at the last step
+  /// World position and radius of member sphere `s` (0 <= s < numSpheres()) and the clump that owns it.
+  Vec3 spherePosition(int s) const;
+  double sphereRadius(int s) const;
+  ClumpId sphereClump(int s) const;
+
+  const WallState& wall(WallId id) const;
+  WallState& wall(WallId id);  ///< applications may drive pose/velocity between steps
+
+  EnergyReport energy() const;
+  std::vector<ContactInfo> contacts() const;
+
+  /// Bit-for-bit checkpoint: a restarted world continues exactly like the uninterrupted one.
+  void saveCheckpoint(std::ostream& out) const;
+  void loadCheckpoint(std::istream& in);
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace clumpkit::dem
