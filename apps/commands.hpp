@@ -36,4 +36,11 @@ inline const Command kCommands[] = {
     {"accuracy", "Run the integrator accuracy suite and write CSV and SVG of error against cost", setupAccuracy},
 };
 
+/// A command that finished with a specific exit code and message (for example 3: a run stopped by a
+/// numerical failure). main() prints the message and returns the code.
+struct ExitCode {
+  int code = 1;
+  std::string message;
+};
+
 }  // namespace clumpkit::app

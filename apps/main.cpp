@@ -26,6 +26,9 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
+  } catch (const clumpkit::app::ExitCode& e) {
+    if (!e.message.empty()) std::cerr << "clumpkit: " << e.message << "\n";
+    return e.code;
   } catch (const CLI::ParseError& e) {
     app.exit(e);
     return 2;  // usage errors are bad input, like bad files

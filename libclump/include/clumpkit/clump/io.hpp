@@ -37,4 +37,13 @@ std::vector<std::string> exportClump(const ClumpTemplate& clump, const Mesh& mes
 /// Writes a file atomically: the content goes to a temporary name in the same folder, then is renamed.
 void writeFileAtomically(const std::string& path, const std::string& content);
 
+/// SHA-256 of a byte string, as 64 lowercase hex digits (sha256File hashes a file's bytes the same way).
+std::string sha256Hex(const std::string& data);
+
+/// The text writeClumpJson writes (numbers with 17 significant digits; non-finite values as null).
+std::string clumpJsonText(const ClumpTemplate& clump);
+
+const char* exportFormatName(ExportFormat format);        ///< "csv", "yade", "liggghts", "pfc", "vtu"
+ExportFormat exportFormatFromName(const std::string& name);  ///< throws Error for an unknown name
+
 }  // namespace clumpkit::clump

@@ -29,13 +29,24 @@ struct LoadOptions {
   double scale = 1.0;  ///< multiplies every coordinate after loading (units then become "" unless given)
 };
 
+/// Merges vertices with bit-identical positions (+0 and -0 count as equal) and renumbers the faces; vertex
+/// order is that of first appearance. Returns the number of vertices removed. loadMesh already does this.
+int weldIdenticalVertices(Mesh& mesh);
+
 /// Loads STL (ASCII/binary), OBJ, PLY (ASCII/binary) or OFF. Polygons are triangulated and vertices with
 /// bit-identical positions are welded, so per-face vertex copies become one closed surface.
 /// Throws Error naming the file for a missing, empty, truncated or garbage file and for NaN/inf values.
 Mesh loadMesh(const std::string& path, const LoadOptions& options = {});
 
 /// Writes by extension: .stl (binary), .obj, .ply (binary little-endian, double coordinates), .off.
-/// Written to a temporary name and renamed, so a failure never leaves half a file.
+/// Written to a temporary name and renamed, so a failure never leaves half a file. Text formats use the
+/// shortest decimal form that reads back to the same double, so OBJ/OFF/PLY round trips are bit-exact;
+/// STL stores float32. The unit (if any) is recorded in a comment that loadMesh reads back.
 void writeMesh(const Mesh& mesh, const std::string& path);
+
+struct WriteOptions {
+  bool ascii = false;  ///< .ply and .stl: write the ASCII variant (OBJ and OFF are always text)
+};
+void writeMesh(const Mesh& mesh, const std::string& path, const WriteOptions& options);
 
 }  // namespace clumpkit::clump

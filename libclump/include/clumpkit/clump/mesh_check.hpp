@@ -13,15 +13,23 @@ struct MeshReport {
   int vertices = 0;
   int faces = 0;
   bool closed = false;            ///< no border edges
-  bool manifold = false;          ///< every edge has exactly two faces, no non-manifold vertices
-  bool outward_oriented = false;  ///< consistently oriented with positive signed volume
-  int self_intersecting_pairs = 0;
+  bool manifold = false;          ///< no edge shared by more than two faces, no non-manifold vertices
+                                  ///< (borders are allowed: see closed)
+  bool outward_oriented = false;  ///< closed, consistently oriented, every component with positive volume
+  int self_intersecting_pairs = 0;  ///< as CGAL::PMP::self_intersections counts them, degenerate faces
+                                    ///< left out
   int degenerate_faces = 0;       ///< zero-area faces or faces with repeated vertices
   int duplicate_faces = 0;
   int components = 0;             ///< connected components (by shared edges)
   int border_edges = 0;
   double volume = 0.0;            ///< signed volume in file units^3
   std::vector<std::string> repairs;  ///< one line per repair made (also reported as warnings)
+  // Details behind the flags above.
+  int non_manifold_edges = 0;      ///< edges shared by more than two faces
+  int non_manifold_vertices = 0;   ///< vertices whose faces form more than one fan
+  int inconsistent_edges = 0;      ///< edges whose two faces traverse them in the same direction
+  int isolated_vertices = 0;       ///< vertices used by no face
+  double area = 0.0;               ///< surface area in file units^2
 };
 
 /// Reports the properties of `mesh` without changing it.
@@ -31,13 +39,22 @@ struct RepairOptions {
   bool wrap = false;                  ///< rebuild a watertight surface with an alpha wrap (for broken scans)
   double wrap_alpha_fraction = 0.02;  ///< alpha as a fraction of the bounding-box diagonal
   double wrap_offset_fraction = 0.002;///< offset as a fraction of the bounding-box diagonal
-  double max_hole_fraction = 0.05;    ///< holes with a perimeter below this fraction of the total edge
-                                      ///< length are filled; larger holes are refused (unless wrap)
+  double max_hole_fraction = 0.1;     ///< holes with a perimeter up to this fraction of the bounding-box
+                                      ///< diagonal are filled; larger holes are refused (unless wrap)
+  double max_stray_fraction = 0.1;    ///< components other than the largest are dropped (with a warning)
+                                      ///< if their volume (area, for open ones) is at most this fraction
+                                      ///< of the largest one's; bigger ones mean several particles: refused
+  bool wrap_always = false;           ///< with wrap: wrap even a mesh the safe repairs could fix (by
+                                      ///< default the wrap is the fallback when they cannot)
 };
 
 /// Repairs what is safe (orientation, duplicate and degenerate faces, small holes, stray components,
 /// or a full alpha wrap when asked) and refuses the rest by throwing Error naming `source` and the problem.
 /// The report afterwards describes the repaired mesh, and `repairs` lists each change made.
+/// The result is closed, manifold, outward oriented, free of self-intersections, degenerate and duplicate
+/// faces, one component, with positive volume; vertices kept from the input keep their exact coordinates.
+/// With `wrap`, a mesh the safe repairs cannot fix is replaced by its alpha wrap (slightly larger: the
+/// wrap lies about `wrap_offset_fraction` of the diagonal outside the input surface).
 Mesh repairMesh(const Mesh& mesh, const RepairOptions& options, const std::string& source,
                 MeshReport* report_after = nullptr);
 

@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <cstddef>
 #include <cstdint>
 #include <iosfwd>
 #include <memory>
@@ -117,6 +118,15 @@ struct StepStats {
   bool non_finite = false;         ///< a NaN or infinite value appeared
   int bad_clump = -1;              ///< clump with the non-finite value or largest overlap
   bool rebuilt_neighbours = false;
+  bool excessive_overlap = false;  ///< max_overlap_ratio exceeded WorldDef::max_overlap_ratio
+};
+
+/// Wall-clock seconds spent in each stage of step(), summed since the world was made.
+struct StageTimes {
+  double integrate = 0.0;     ///< kicks, drift, member-sphere refresh
+  double broad_phase = 0.0;   ///< neighbour-list rebuilds
+  double contacts = 0.0;      ///< narrow phase and contact laws
+  double reduce = 0.0;        ///< per-clump force sums, gravity, local damping, walls
 };
 
 struct EnergyReport {
@@ -180,11 +190,28 @@ public:
   std::vector<ContactInfo> contacts() const;
 
   /// Bit-for-bit checkpoint: a restarted world continues exactly like the uninterrupted one.
+  /// loadCheckpoint expects a world built from the same scene (same materials, shapes, clumps and walls,
+  /// in the same order) and throws Error when the checkpoint does not match it or is damaged.
   void saveCheckpoint(std::ostream& out) const;
   void loadCheckpoint(std::istream& in);
 
-private:
+  /// A constant external force (N, at the centre of mass) and torque (N m, world frame) added to gravity
+  /// and the contacts at every step until changed; zero both to remove.
+  void setExternalLoad(ClumpId id, const Vec3& force, const Vec3& torque);
+
+  /// Threads for the following steps (results do not depend on it).
+  void setThreads(int threads);
+  int threads() const;
+  /// Bytes held by the world's state, neighbour lists and scratch arrays.
+  std::size_t memoryBytes() const;
+  const StageTimes& stageTimes() const;
+  /// Number of sphere-sphere neighbour pairs in the current Verlet list (within the skin).
+  int numNeighbourPairs() const;
+
+  /// Opaque state, defined inside the library.
   struct Impl;
+
+private:
   std::unique_ptr<Impl> impl_;
 };
 

@@ -1,0 +1,700 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The compaction job: shape library -> stone list -> placement in a tall mould -> settling under gravity ->
+// static pressing or gyratory compaction -> the curves and volumetrics a pavement lab reports.
+#include "compaction.hpp"
+
+#include "commands.hpp"
+#include "progress.hpp"
+#include "svg_plot.hpp"
+
+#include "clumpkit/clump/generate.hpp"
+#include "clumpkit/clump/io.hpp"
+#include "clumpkit/clump/mass_properties.hpp"
+#include "clumpkit/clump/mesh.hpp"
+#include "clumpkit/clump/mesh_check.hpp"
+#include "clumpkit/dem/output.hpp"
+#include "clumpkit/dem/world.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+#include <unordered_map>
+
+namespace clumpkit::app {
+
+namespace fs = std::filesystem;
+using dem::Vec3;
+
+namespace {
+
+constexpr double kMm = 1e-3;  // metres per millimetre
+
+/// A shape of the library in SI-independent form: spheres and mass properties in its own units, plus the
+/// intermediate principal extent that maps it onto a sieve size.
+struct TemplateShape {
+  std::string name;
+  clump::Spheres spheres;                   ///< in `unit_m` metres per unit
+  clump::MassProperties mass;               ///< per unit density, own units
+  double size = 0.0;                        ///< intermediate principal extent, own units
+  double unit_m = 1e-3;                     ///< metres per unit
+};
+
+double lengthUnitInMetres(const std::string& units, const std::string& where) {
+  if (units == "mm") return 1e-3;
+  if (units == "cm") return 1e-2;
+  if (units == "m") return 1.0;
+  throw InputError(where + ": unknown or missing length unit '" + units + "' (mm, cm or m)");
+}
+
+/// Extent along the intermediate principal axis of the given points (mesh vertices or sphere extremes).
+double intermediateExtent(const std::vector<Eigen::Vector3d>& points, const clump::MassProperties& mp) {
+  Eigen::Vector3d low = Eigen::Vector3d::Constant(INFINITY), high = -low;
+  for (const auto& p : points) {
+    const Eigen::Vector3d q = mp.principal_axes.transpose() * (p - mp.centroid);
+    low = low.cwiseMin(q);
+    high = high.cwiseMax(q);
+  }
+  Eigen::Vector3d extent = high - low;
+  std::sort(extent.data(), extent.data() + 3);
+  return extent[1];
+}
+
+bool isMeshFile(const fs::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".stl" || ext == ".obj" || ext == ".ply" || ext == ".off";
+}
+
+bool isClumpFile(const fs::path& p) {
+  if (p.extension() != ".json") return false;
+  std::ifstream in(p);
+  std::string head(256, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  return head.find("clumpkit-clump") != std::string::npos;
+}
+
+/// Target IoU for a class: linear in size between the cut-off and the top size (fine stones get fewer
+/// spheres, since they matter less to the skeleton and cost the same per sphere).
+double classTargetIou(const MixtureConfig& c, double class_upper_mm) {
+  const double top = c.gradation.sieves_mm.front();
+  const double t = std::clamp((class_upper_mm - c.cutoff_mm) / std::max(top - c.cutoff_mm, 1e-9), 0.0, 1.0);
+  return c.fidelity.iou_at_cutoff + t * (c.fidelity.iou_at_top_size - c.fidelity.iou_at_cutoff);
+}
+
+/// Loads (or converts and caches) every shape of the library at one fidelity level.
+std::vector<TemplateShape> loadLibrary(const MixtureConfig& config, double target_iou, const fs::path& cache_dir,
+                                       int threads) {
+  std::vector<TemplateShape> shapes;
+  if (config.shapes == "spheres") {
+    TemplateShape s;
+    s.name = "sphere";
+    s.spheres.push_back({Eigen::Vector3d::Zero(), 0.5});
+    s.mass.volume = M_PI / 6.0;
+    s.mass.inertia = Eigen::Matrix3d::Identity() * (0.4 * s.mass.volume * 0.25);
+    s.mass.principal_moments = Eigen::Vector3d::Constant(s.mass.inertia(0, 0));
+    s.mass.d_eq = 1.0;
+    s.size = 1.0;
+    s.unit_m = 1e-3;
+    shapes.push_back(s);
+    return shapes;
+  }
+  const fs::path dir = config.shapes.empty() ? fs::path(defaultShapeLibrary()) : fs::path(config.shapes);
+  std::vector<fs::path> files;
+  if (fs::is_directory(dir))
+    for (const auto& entry : fs::recursive_directory_iterator(dir))
+      if (entry.is_regular_file() && (isMeshFile(entry.path()) || isClumpFile(entry.path())))
+        files.push_back(entry.path());
+  std::sort(files.begin(), files.end());
+  if (files.empty())
+    throw InputError(config.file + ": /shapes: the shape library " + dir.string() +
+                     " holds no mesh (.stl .obj .ply .off) and no clumpkit-clump file");
+  fs::create_directories(cache_dir);
+  for (const auto& file : files) {
+    TemplateShape s;
+    s.name = file.filename().string();
+    clump::ClumpTemplate tpl;
+    if (isClumpFile(file)) {
+      tpl = clump::readClumpJson(file.string());
+    } else {
+      // Cached by content and fidelity so a re-run (or another mixture) does not convert again.
+      const std::string sha = clump::sha256File(file.string());
+      char key[64];
+      std::snprintf(key, sizeof key, "-iou%.3f-n%d-s%llu.clump.json", target_iou, config.fidelity.max_spheres,
+                    static_cast<unsigned long long>(config.seed));
+      const fs::path cached = cache_dir / (sha.substr(0, 16) + key);
+      if (fs::exists(cached)) {
+        tpl = clump::readClumpJson(cached.string());
+      } else {
+        const clump::Mesh loaded = clump::loadMesh(file.string());
+        const clump::Mesh mesh = clump::repairMesh(loaded, {}, file.string());
+        const clump::MassProperties mp = clump::computeMassProperties(mesh);
+        clump::GenerateOptions go;
+        go.target_iou = target_iou;
+        go.max_spheres = config.fidelity.max_spheres;
+        go.seed = config.seed;
+        go.threads = threads;
+        const clump::GenerateResult result = clump::generate(mesh, mp, go);
+        tpl.source_file = file.string();
+        tpl.source_sha256 = sha;
+        tpl.units = mesh.units.empty() ? "mm" : mesh.units;
+        tpl.mass = mp;
+        tpl.spheres = result.spheres;
+        tpl.metrics = result.metrics;
+        tpl.method = clump::methodName(go.method);
+        tpl.seed = go.seed;
+        clump::writeClumpJson(tpl, cached.string());
+      }
+    }
+    s.spheres = tpl.spheres;
+    s.mass = tpl.mass;
+    s.unit_m = lengthUnitInMetres(tpl.units.empty() ? "mm" : tpl.units, file.string() + ": source.units");
+    std::vector<Eigen::Vector3d> extremes;
+    for (const auto& sp : s.spheres)
+      for (int axis = 0; axis < 3; ++axis)
+        for (double sign : {-1.0, 1.0})
+          extremes.push_back(sp.center + sign * sp.radius * s.mass.principal_axes.col(axis));
+    s.size = intermediateExtent(extremes, s.mass);
+    if (!(s.size > 0.0) || s.spheres.empty())
+      throw InputError(file.string() + ": the clump has no spheres or no extent");
+    shapes.push_back(std::move(s));
+  }
+  return shapes;
+}
+
+Eigen::Quaterniond randomOrientation(std::mt19937_64& rng) {
+  // Shoemake's uniform random rotation.
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double u1 = u(rng), u2 = u(rng), u3 = u(rng);
+  const double a = std::sqrt(1.0 - u1), b = std::sqrt(u1);
+  return Eigen::Quaterniond(a * std::sin(2 * M_PI * u2), a * std::cos(2 * M_PI * u2), b * std::sin(2 * M_PI * u3),
+                            b * std::cos(2 * M_PI * u3))
+      .normalized();
+}
+
+struct Stone {
+  int size_class = 0;
+  int shape = 0;
+  double scale = 1.0;      ///< template units to metres
+  double bound_m = 0.0;    ///< bounding radius about the centre of mass
+  double volume_m3 = 0.0;
+};
+
+/// Bins placed bounding spheres on a coarse grid so placement tests only neighbours.
+class PlacementGrid {
+public:
+  explicit PlacementGrid(double cell) : cell_(cell) {}
+  bool fits(const Vec3& p, double r) const {
+    const int reach = static_cast<int>(std::ceil((r + max_radius_) / cell_));
+    const Eigen::Vector3i c = key(p);
+    for (int i = -reach; i <= reach; ++i)
+      for (int j = -reach; j <= reach; ++j)
+        for (int k = -reach; k <= reach; ++k) {
+          auto it = cells_.find(hash(c + Eigen::Vector3i(i, j, k)));
+          if (it == cells_.end()) continue;
+          for (int idx : it->second)
+            if ((centers_[static_cast<size_t>(idx)] - p).norm() < r + radii_[static_cast<size_t>(idx)]) return false;
+        }
+    return true;
+  }
+  void add(const Vec3& p, double r) {
+    cells_[hash(key(p))].push_back(static_cast<int>(centers_.size()));
+    centers_.push_back(p);
+    radii_.push_back(r);
+    max_radius_ = std::max(max_radius_, r);
+  }
+
+private:
+  Eigen::Vector3i key(const Vec3& p) const {
+    return Eigen::Vector3i(static_cast<int>(std::floor(p.x() / cell_)), static_cast<int>(std::floor(p.y() / cell_)),
+                           static_cast<int>(std::floor(p.z() / cell_)));
+  }
+  static long long hash(const Eigen::Vector3i& c) {
+    return (static_cast<long long>(c.x()) * 73856093LL) ^ (static_cast<long long>(c.y()) * 19349663LL) ^
+           (static_cast<long long>(c.z()) * 83492791LL);
+  }
+  double cell_;
+  double max_radius_ = 0.0;
+  std::unordered_map<long long, std::vector<int>> cells_;
+  std::vector<Vec3> centers_;
+  std::vector<double> radii_;
+};
+
+/// Places the stones without overlap (of their bounding spheres) in a tall column inside the mould,
+/// largest first, at random positions and orientations. Returns the centre positions.
+std::vector<Vec3> placeStones(const std::vector<Stone>& stones, double mould_radius, std::mt19937_64& rng,
+                              double* column_top) {
+  std::vector<size_t> order(stones.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return stones[a].bound_m > stones[b].bound_m; });
+  double max_bound = 0.0;
+  for (const auto& s : stones) max_bound = std::max(max_bound, s.bound_m);
+  PlacementGrid grid(2.0 * max_bound);
+  std::vector<Vec3> positions(stones.size(), Vec3::Zero());
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  double top = 0.0;
+  double floor_z = 0.0;  // rises as layers fill so that tries concentrate near the current top
+  for (size_t n = 0; n < order.size(); ++n) {
+    const Stone& s = stones[order[n]];
+    const double reach = mould_radius - s.bound_m * 1.02;
+    if (reach <= 0.0) throw InputError("a stone's bounding sphere does not fit the mould");
+    bool placed = false;
+    for (int attempt = 0; !placed; ++attempt) {
+      const double layer = 4.0 * max_bound;
+      const double rr = reach * std::sqrt(u(rng)), phi = 2.0 * M_PI * u(rng);
+      const Vec3 p(rr * std::cos(phi), rr * std::sin(phi), floor_z + s.bound_m * 1.02 + layer * u(rng));
+      if (grid.fits(p, s.bound_m * 1.02)) {
+        grid.add(p, s.bound_m);
+        positions[order[n]] = p;
+        top = std::max(top, p.z() + s.bound_m);
+        placed = true;
+      } else if (attempt % 200 == 199) {
+        floor_z += 0.5 * max_bound;  // this layer is full enough: move up
+      }
+    }
+  }
+  *column_top = top;
+  return positions;
+}
+
+struct ContactSummary {
+  double coordination = 0.0, mean_force = 0.0;
+};
+
+ContactSummary summariseContacts(const dem::World& world) {
+  const auto contacts = world.contacts();
+  std::map<std::pair<int, int>, Vec3> pair_force;  // clump pairs: several sphere contacts make one contact
+  for (const auto& c : contacts) {
+    if (c.b < 0) continue;
+    const auto key = std::minmax(c.a, c.b);
+    auto it = pair_force.find(key);
+    if (it == pair_force.end())
+      pair_force.emplace(key, c.a < c.b ? c.force : Vec3(-c.force));
+    else
+      it->second += c.a < c.b ? c.force : Vec3(-c.force);
+  }
+  ContactSummary s;
+  const int n = world.numClumps();
+  if (n > 0) s.coordination = 2.0 * static_cast<double>(pair_force.size()) / n;
+  double sum = 0.0;
+  for (const auto& [key, f] : pair_force) sum += f.norm();
+  if (!pair_force.empty()) s.mean_force = sum / static_cast<double>(pair_force.size());
+  return s;
+}
+
+double kineticEnergy(const dem::World& world) {
+  const auto e = world.energy();
+  return e.kinetic_translational + e.kinetic_rotational;
+}
+
+double topOfParticles(const dem::World& world) {
+  double top = -INFINITY;
+  for (int s = 0; s < world.numSpheres(); ++s) top = std::max(top, world.spherePosition(s).z() + world.sphereRadius(s));
+  return top;
+}
+
+void failIfBad(const dem::StepStats& stats, const char* stage) {
+  if (stats.non_finite || stats.max_overlap_ratio > 0.5) {
+    std::ostringstream msg;
+    msg << stage << ": the simulation became unstable at step " << stats.step << " (clump " << stats.bad_clump
+        << (stats.non_finite ? ", non-finite values" : ", overlap beyond half a radius")
+        << "): the time step is too large for the stiffness, or the platen pressure too high for it";
+    throw std::runtime_error(msg.str());
+  }
+}
+
+std::string csvNumber(double v) {
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.10g", v);
+  return buffer;
+}
+
+}  // namespace
+
+std::string defaultShapeLibrary() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  for (const fs::path candidate : {exe.parent_path() / "../share/clumpkit/stones", exe.parent_path() / "../../data/stones",
+                                   fs::path(CLUMPKIT_DATA_DIR) / "stones"}) {
+    if (fs::is_directory(candidate)) return fs::weakly_canonical(candidate).string();
+  }
+  return (fs::path(CLUMPKIT_DATA_DIR) / "stones").string();
+}
+
+SpecimenVolumes specimenVolumes(const MixtureConfig& config, double stone_mass_g, double stone_volume_mm3) {
+  SpecimenVolumes v;
+  v.stone_mass_g = stone_mass_g;
+  v.stone_volume_mm3 = stone_volume_mm3;
+  const double fines = finesFraction(config.gradation, config.cutoff_mm);
+  const double fines_mass = fines < 1.0 ? stone_mass_g * fines / (1.0 - fines) : 0.0;
+  const double aggregate_mass = stone_mass_g + fines_mass;
+  const double pb = config.volumetrics.binder_percent / 100.0;
+  const double binder_mass = aggregate_mass * pb / (1.0 - pb);
+  v.mix_mass_g = aggregate_mass + binder_mass;
+  if (config.volumetrics.gmm > 0.0) {
+    // Gmm fixes the voidless volume of the whole mix; the mastic is what the stones do not fill of it.
+    v.voidless_volume_mm3 = v.mix_mass_g / config.volumetrics.gmm * 1000.0;
+    v.mastic_volume_mm3 = std::max(0.0, v.voidless_volume_mm3 - stone_volume_mm3);
+  } else {
+    v.mastic_volume_mm3 = fines_mass / config.volumetrics.gsb * 1000.0 + binder_mass / config.volumetrics.gb * 1000.0;
+    v.voidless_volume_mm3 = stone_volume_mm3 + v.mastic_volume_mm3;
+  }
+  return v;
+}
+
+void volumetricsAt(const SpecimenVolumes& v, double mould_diameter_mm, double height_mm, double* gmm_percent,
+                   double* air_voids) {
+  const double bulk = M_PI * 0.25 * mould_diameter_mm * mould_diameter_mm * height_mm;
+  const double filled = bulk > 0.0 ? v.voidless_volume_mm3 / bulk : 0.0;
+  if (gmm_percent) *gmm_percent = 100.0 * filled;
+  if (air_voids) *air_voids = 1.0 - filled;
+}
+
+std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const CompactionOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const fs::path out(options.output_dir);
+  fs::create_directories(out);
+  std::mt19937_64 rng(config.seed);
+  const double mould_radius = 0.5 * config.mould_diameter_mm * kMm;
+  const double mould_area = M_PI * mould_radius * mould_radius;
+  const double density = config.stone.density;
+
+  // 1. Size classes and the library at each class's fidelity.
+  const auto classes = sizeClasses(config.gradation, config.cutoff_mm);
+  if (classes.empty()) throw InputError(config.file + ": /cutoff_mm: no stone is coarser than the cut-off");
+  std::vector<std::vector<TemplateShape>> library(classes.size());
+  std::map<int, std::vector<TemplateShape>> by_level;  // classes with the same target share one conversion
+  Progress library_progress("library", static_cast<std::int64_t>(classes.size()), "classes");
+  for (size_t c = 0; c < classes.size(); ++c) {
+    const double iou = classTargetIou(config, classes[c].upper_mm);
+    const int level = static_cast<int>(std::lround(iou * 1000.0));
+    if (!by_level.count(level)) by_level[level] = loadLibrary(config, iou, out / "shape_cache", options.threads);
+    library[c] = by_level[level];
+    library_progress.update(static_cast<std::int64_t>(c + 1));
+  }
+  library_progress.finish();
+  std::vector<LibraryShape> volumes;
+  for (const auto& s : library[0])
+    volumes.push_back({s.name, s.mass.volume / std::pow(s.size, 3)});
+
+  // 2. The stone list. A height target is met by estimating the mass at a typical compacted density.
+  double stone_mass_g = config.specimen_mass_g;
+  if (stone_mass_g <= 0.0) {
+    const double coarse_fraction_of_volume = 0.60;  // a compacted skeleton fills ~60 % of the mould
+    stone_mass_g = coarse_fraction_of_volume * M_PI * std::pow(0.5 * config.mould_diameter_mm, 2) *
+                   config.specimen_height_mm * density * 1e-6;
+  }
+  const auto specs = sampleStones(classes, volumes, stone_mass_g, density, config.seed);
+  std::vector<Stone> stones;
+  double stone_volume_m3 = 0.0, actual_mass_g = 0.0;
+  std::vector<int> class_count(classes.size(), 0);
+  std::vector<double> class_mass(classes.size(), 0.0);
+  for (const auto& spec : specs) {
+    const TemplateShape& t = library[static_cast<size_t>(spec.size_class)][static_cast<size_t>(spec.shape)];
+    Stone s;
+    s.size_class = spec.size_class;
+    s.shape = spec.shape;
+    s.scale = spec.size_mm * kMm / t.size;
+    for (const auto& sp : t.spheres) s.bound_m = std::max(s.bound_m, ((sp.center - t.mass.centroid).norm() + sp.radius) * s.scale);
+    s.volume_m3 = t.mass.volume * std::pow(s.scale, 3);
+    stone_volume_m3 += s.volume_m3;
+    actual_mass_g += s.volume_m3 * density * 1e3;
+    class_count[static_cast<size_t>(s.size_class)]++;
+    class_mass[static_cast<size_t>(s.size_class)] += s.volume_m3 * density * 1e3;
+    stones.push_back(s);
+  }
+  for (const auto& s : stones)
+    if (2.0 * s.bound_m > 0.9 * 2.0 * mould_radius)
+      throw InputError(config.file + ": /mould/diameter_mm: mould too small for the largest stone");
+  const SpecimenVolumes volumes_mix = specimenVolumes(config, actual_mass_g, stone_volume_m3 * 1e9);
+
+  // 3. The world: mould (cylinder), bottom platen, top platen (servo later), stones.
+  dem::WorldDef wd;
+  wd.gravity = Vec3(0, 0, -9.81);
+  wd.time_step = config.time_step;
+  wd.threads = options.threads;
+  dem::World world(wd);
+  const dem::MaterialId stone_material = world.addMaterial(config.stone);
+  dem::MaterialDef wall_material = config.stone;
+  wall_material.name = "steel";
+  wall_material.friction = 0.0;  // mould walls are lubricated/smooth in the lab
+  const dem::MaterialId steel = world.addMaterial(wall_material);
+  double column_top = 0.0;
+  const std::vector<Vec3> positions = placeStones(stones, mould_radius, rng, &column_top);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int sphere_count = 0;
+  for (size_t i = 0; i < stones.size(); ++i) {
+    const Stone& s = stones[i];
+    const TemplateShape& t = library[static_cast<size_t>(s.size_class)][static_cast<size_t>(s.shape)];
+    dem::ClumpShapeDef shape;
+    shape.name = t.name;
+    for (const auto& sp : t.spheres) shape.spheres.push_back({(sp.center - t.mass.centroid) * s.scale, sp.radius * s.scale});
+    shape.volume = s.volume_m3;
+    shape.centroid = Vec3::Zero();
+    shape.inertia_per_density = t.mass.inertia * std::pow(s.scale, 5);
+    sphere_count += static_cast<int>(shape.spheres.size());
+    dem::ClumpDef cd;
+    cd.shape = world.addShape(shape);
+    cd.material = stone_material;
+    cd.position = positions[i];
+    cd.orientation = randomOrientation(rng);
+    world.addClump(cd);
+  }
+  dem::WallDef bottom;
+  bottom.type = dem::WallType::Plane;
+  bottom.material = steel;
+  bottom.point = Vec3::Zero();
+  bottom.normal = Vec3::UnitZ();
+  world.addWall(bottom);
+  dem::WallDef mould;
+  mould.type = dem::WallType::Cylinder;
+  mould.material = steel;
+  mould.point = Vec3::Zero();
+  mould.normal = Vec3::UnitZ();
+  mould.radius = mould_radius;
+  const dem::WallId mould_id = world.addWall(mould);
+  dem::WallDef platen;
+  platen.type = dem::WallType::Plane;
+  platen.material = steel;
+  platen.point = Vec3(0, 0, column_top + 0.01);
+  platen.normal = -Vec3::UnitZ();
+  const dem::WallId platen_id = world.addWall(platen);
+  std::fprintf(stderr, "compact: %zu stones (%d spheres), %.1f g of stones, time step %.3g s\n", stones.size(),
+               sphere_count, actual_mass_g, world.timeStep());
+
+  dem::OutputOptions frames;
+  frames.energy = false;
+  frames.trajectory = false;
+  frames.vtu = config.vtu;
+  std::unique_ptr<dem::OutputWriter> writer;
+  if (config.vtu) {
+    writer = std::make_unique<dem::OutputWriter>((out / "frames").string(), frames);
+    writer->write(world);
+  }
+
+  // 4. Settle under gravity until the mean kinetic energy per stone falls below the threshold.
+  const double dt = world.timeStep();
+  const auto settle_steps = static_cast<std::int64_t>(std::ceil(config.settle_max_s / dt));
+  Progress settle("settle", settle_steps, "steps");
+  const std::int64_t check_every = std::max<std::int64_t>(1, static_cast<std::int64_t>(0.002 / dt));
+  std::int64_t settled_at = settle_steps;
+  for (std::int64_t step = 1; step <= settle_steps; ++step) {
+    failIfBad(world.step(), "settle");
+    if (step % check_every == 0) {
+      const double ke = kineticEnergy(world) / static_cast<double>(stones.size());
+      char extra[96];
+      std::snprintf(extra, sizeof extra, "KE/stone %.3g J  top %.1f mm", ke, topOfParticles(world) / kMm);
+      settle.update(step, extra);
+      if (world.time() > 0.05 && ke < config.settle_kinetic_energy) {
+        settled_at = step;
+        break;
+      }
+    }
+  }
+  settle.finish();
+  if (writer) writer->write(world);
+
+  // 5. Compaction: the platen is placed on the specimen and servo-controlled to the target force.
+  std::vector<CompactionRow> rows;
+  const double target_force = config.procedure.pressure_kpa * 1e3 * mould_area;
+  {
+    dem::WallState& p = world.wall(platen_id);
+    p.point = Vec3(0, 0, topOfParticles(world) + 1e-4);
+    p.def.motion = dem::WallMotion::Servo;
+    p.def.servo_target_force = 0.0;
+    p.def.servo_max_speed = 0.2;
+  }
+  auto height_mm = [&] { return world.wall(platen_id).point.z() / kMm; };
+  auto record = [&](int index) {
+    CompactionRow row;
+    row.gyration = index;
+    row.time = world.time();
+    row.height_mm = height_mm();
+    const double bulk_mm3 = M_PI * std::pow(0.5 * config.mould_diameter_mm, 2) * row.height_mm;
+    row.solid_fraction = volumes_mix.stone_volume_mm3 / bulk_mm3;
+    volumetricsAt(volumes_mix, config.mould_diameter_mm, row.height_mm, &row.gmm_percent, &row.air_voids);
+    const ContactSummary cs = summariseContacts(world);
+    row.coordination_number = cs.coordination;
+    row.mean_contact_force = cs.mean_force;
+    rows.push_back(row);
+    if (writer) writer->write(world);
+  };
+
+  const ProcedureConfig& proc = config.procedure;
+  if (proc.type == ProcedureType::Static) {
+    const auto ramp_steps = static_cast<std::int64_t>(std::ceil(proc.ramp_s / dt));
+    const auto total_steps = ramp_steps + static_cast<std::int64_t>(std::ceil(proc.hold_s / dt));
+    const std::int64_t row_every = std::max<std::int64_t>(1, total_steps / proc.load_steps);
+    Progress press("static", total_steps, "steps");
+    for (std::int64_t step = 1; step <= total_steps; ++step) {
+      world.wall(platen_id).def.servo_target_force =
+          target_force * std::min(1.0, static_cast<double>(step) / static_cast<double>(ramp_steps));
+      failIfBad(world.step(), "static");
+      if (step % row_every == 0) {
+        record(static_cast<int>(step / row_every));
+        char extra[64];
+        std::snprintf(extra, sizeof extra, "height %.2f mm", height_mm());
+        press.update(step, extra);
+      }
+    }
+    press.finish();
+  } else {
+    // Apply the pressure first (a short ramp), then gyrate: the mould axis, tilted by the gyration angle,
+    // precesses about the vertical through the specimen's mid-height; both platens stay horizontal.
+    const auto ramp_steps = static_cast<std::int64_t>(std::ceil(0.25 * proc.period_s / dt));
+    for (std::int64_t step = 1; step <= ramp_steps; ++step) {
+      world.wall(platen_id).def.servo_target_force = target_force * static_cast<double>(step) / ramp_steps;
+      failIfBad(world.step(), "load");
+    }
+    record(0);
+    const auto steps_per_gyration = static_cast<std::int64_t>(std::ceil(proc.period_s / dt));
+    const double theta = proc.angle_deg * M_PI / 180.0, omega = 2.0 * M_PI / proc.period_s;
+    Progress gyrate("gyratory", proc.gyrations, "gyrations");
+    // The tilt is eased in over the first quarter gyration so the mould does not jerk the specimen.
+    const double t0 = world.time();
+    for (int g = 1; g <= proc.gyrations; ++g) {
+      for (std::int64_t k = 0; k < steps_per_gyration; ++k) {
+        const double t = world.time() - t0;
+        const double ease = std::min(1.0, t / (0.25 * proc.period_s));
+        const double tilt = theta * ease;
+        const Vec3 axis(std::sin(tilt) * std::cos(omega * t), std::sin(tilt) * std::sin(omega * t), std::cos(tilt));
+        const Vec3 axis_rate = Vec3(-std::sin(tilt) * std::sin(omega * t), std::sin(tilt) * std::cos(omega * t), 0.0) * omega;
+        dem::WallState& m = world.wall(mould_id);
+        m.point = Vec3(0, 0, 0.5 * world.wall(platen_id).point.z());
+        m.normal = axis.normalized();
+        m.angular_velocity = axis.cross(axis_rate);
+        failIfBad(world.step(), "gyratory");
+      }
+      record(g);
+      char extra[64];
+      std::snprintf(extra, sizeof extra, "height %.2f mm  Gmm %.1f %%", rows.back().height_mm, rows.back().gmm_percent);
+      gyrate.update(g, extra);
+    }
+    gyrate.finish();
+  }
+
+  // 6. Outputs.
+  std::ostringstream csv;
+  csv << "gyration,time,height,solid_fraction,gmm_percent,air_voids,coordination_number,mean_contact_force\n";
+  for (const auto& r : rows)
+    csv << r.gyration << ',' << csvNumber(r.time) << ',' << csvNumber(r.height_mm) << ',' << csvNumber(r.solid_fraction)
+        << ',' << csvNumber(r.gmm_percent) << ',' << csvNumber(r.air_voids) << ',' << csvNumber(r.coordination_number)
+        << ',' << csvNumber(r.mean_contact_force) << '\n';
+  clump::writeFileAtomically((out / "compaction.csv").string(), csv.str());
+
+  std::ostringstream spheres;
+  spheres << "clump,x,y,z,r\n";
+  for (int s = 0; s < world.numSpheres(); ++s) {
+    const Vec3 p = world.spherePosition(s) / kMm;
+    spheres << world.sphereClump(s) << ',' << csvNumber(p.x()) << ',' << csvNumber(p.y()) << ',' << csvNumber(p.z())
+            << ',' << csvNumber(world.sphereRadius(s) / kMm) << '\n';
+  }
+  clump::writeFileAtomically((out / "spheres_final.csv").string(), spheres.str());
+
+  // Vertical air-void profile: stone volume per slice from member spheres sampled on a fine grid (so
+  // overlaps inside a clump count once), with the mastic spread in proportion to the stone.
+  const double h = world.wall(platen_id).point.z();
+  const int slices = 20;
+  std::vector<long long> inside(slices, 0), total(slices, 0);
+  const int grid_n = 60;
+  const double cell = 2.0 * mould_radius / grid_n;
+  std::vector<std::vector<int>> near(static_cast<size_t>(grid_n * grid_n));
+  for (int s = 0; s < world.numSpheres(); ++s) {
+    const Vec3 p = world.spherePosition(s);
+    const double r = world.sphereRadius(s);
+    const int i0 = std::max(0, static_cast<int>((p.x() - r + mould_radius) / cell));
+    const int i1 = std::min(grid_n - 1, static_cast<int>((p.x() + r + mould_radius) / cell));
+    const int j0 = std::max(0, static_cast<int>((p.y() - r + mould_radius) / cell));
+    const int j1 = std::min(grid_n - 1, static_cast<int>((p.y() + r + mould_radius) / cell));
+    for (int i = i0; i <= i1; ++i)
+      for (int j = j0; j <= j1; ++j) near[static_cast<size_t>(i * grid_n + j)].push_back(s);
+  }
+  const int zn = slices * 8;
+  for (int i = 0; i < grid_n; ++i)
+    for (int j = 0; j < grid_n; ++j) {
+      const double x = -mould_radius + (i + 0.5) * cell, y = -mould_radius + (j + 0.5) * cell;
+      if (x * x + y * y > mould_radius * mould_radius) continue;
+      const auto& cand = near[static_cast<size_t>(i * grid_n + j)];
+      for (int k = 0; k < zn; ++k) {
+        const double z = (k + 0.5) * h / zn;
+        const int slice = k * slices / zn;
+        total[static_cast<size_t>(slice)]++;
+        for (int s : cand)
+          if ((world.spherePosition(s) - Vec3(x, y, z)).squaredNorm() <= std::pow(world.sphereRadius(s), 2)) {
+            inside[static_cast<size_t>(slice)]++;
+            break;
+          }
+      }
+    }
+  const double mastic_per_stone = volumes_mix.stone_volume_mm3 > 0 ? volumes_mix.mastic_volume_mm3 / volumes_mix.stone_volume_mm3 : 0.0;
+  std::ostringstream profile;
+  profile << "z_bottom_mm,z_top_mm,stone_fraction,air_voids\n";
+  for (int k = 0; k < slices; ++k) {
+    const double f = total[static_cast<size_t>(k)] ? static_cast<double>(inside[static_cast<size_t>(k)]) / total[static_cast<size_t>(k)] : 0.0;
+    profile << csvNumber(k * h / slices / kMm) << ',' << csvNumber((k + 1) * h / slices / kMm) << ',' << csvNumber(f) << ','
+            << csvNumber(std::max(0.0, 1.0 - f * (1.0 + mastic_per_stone))) << '\n';
+  }
+  clump::writeFileAtomically((out / "air_void_profile.csv").string(), profile.str());
+
+  // Plots: height and air voids against gyrations on a log axis, as SGC reports show.
+  PlotSeries height{"height", {}, {}}, voids{"air voids", {}, {}};
+  for (const auto& r : rows) {
+    if (r.gyration < 1) continue;
+    height.x.push_back(r.gyration);
+    height.y.push_back(r.height_mm);
+    voids.x.push_back(r.gyration);
+    voids.y.push_back(100.0 * r.air_voids);
+  }
+  const bool gyratory = proc.type == ProcedureType::Gyratory;
+  PlotOptions ho{"Specimen height", gyratory ? "gyrations" : "load step", "height (mm)", true, false};
+  PlotOptions vo{"Air voids", gyratory ? "gyrations" : "load step", "air voids (%)", true, false};
+  clump::writeFileAtomically((out / "height.svg").string(), svgLinePlot({height}, ho));
+  clump::writeFileAtomically((out / "air_voids.svg").string(), svgLinePlot({voids}, vo));
+
+  nlohmann::json summary;
+  const CompactionRow& last = rows.back();
+  summary["final_height_mm"] = last.height_mm;
+  summary["air_voids"] = last.air_voids;
+  summary["solid_fraction"] = last.solid_fraction;
+  auto gmm_at = [&](int n) -> nlohmann::json {
+    for (const auto& r : rows)
+      if (r.gyration == n) return r.gmm_percent;
+    return nullptr;
+  };
+  if (gyratory) {
+    summary["gmm_percent"] = {{"n_ini", gmm_at(proc.n_ini)}, {"n_des", gmm_at(proc.n_des)}, {"n_max", gmm_at(proc.n_max)}};
+    summary["gyrations"] = {{"n_ini", proc.n_ini}, {"n_des", proc.n_des}, {"n_max", proc.n_max}};
+  }
+  summary["final_gmm_percent"] = last.gmm_percent;
+  summary["stone_mass_g"] = actual_mass_g;
+  summary["stone_volume_mm3"] = volumes_mix.stone_volume_mm3;
+  summary["mastic_volume_mm3"] = volumes_mix.mastic_volume_mm3;
+  summary["mix_mass_g"] = volumes_mix.mix_mass_g;
+  summary["mould_diameter_mm"] = config.mould_diameter_mm;
+  summary["stones"] = stones.size();
+  summary["spheres"] = sphere_count;
+  nlohmann::json per_class = nlohmann::json::array();
+  for (size_t c = 0; c < classes.size(); ++c)
+    per_class.push_back({{"lower_mm", classes[c].lower_mm}, {"upper_mm", classes[c].upper_mm}, {"stones", class_count[c]},
+                         {"mass_g", class_mass[c]}, {"target_mass_g", classes[c].mass_fraction * actual_mass_g},
+                         {"target_iou", classTargetIou(config, classes[c].upper_mm)}});
+  summary["size_classes"] = per_class;
+  summary["time_step_s"] = dt;
+  summary["settled_after_s"] = static_cast<double>(settled_at) * dt;
+  summary["simulated_time_s"] = world.time();
+  summary["wall_time_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  summary["seed"] = config.seed;
+  clump::writeFileAtomically((out / "summary.json").string(), summary.dump(2) + "\n");
+  return rows;
+}
+
+}  // namespace clumpkit::app

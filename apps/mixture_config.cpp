@@ -1,0 +1,204 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "mixture_config.hpp"
+
+#include "json_reader.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace clumpkit::app {
+
+namespace {
+
+dem::MaterialDef parseStone(const JsonReader& r) {
+  dem::MaterialDef m;
+  m.name = "stone";
+  m.density = r.positive("density", m.density);
+  const std::string law = r.string("contact", "linear");
+  if (law == "linear")
+    m.contact = dem::ContactLaw::Linear;
+  else if (law == "hertz")
+    m.contact = dem::ContactLaw::Hertz;
+  else
+    r.fail("contact", "must be \"linear\" or \"hertz\"");
+  m.normal_stiffness = r.positive("normal_stiffness", m.normal_stiffness);
+  m.tangential_stiffness = r.positive("tangential_stiffness", m.tangential_stiffness);
+  m.youngs_modulus = r.positive("youngs_modulus", m.youngs_modulus);
+  m.poisson_ratio = r.number("poisson_ratio", m.poisson_ratio);
+  if (!(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5)) r.fail("poisson_ratio", "must be in (-1, 0.5)");
+  m.friction = r.number("friction", m.friction);
+  if (!(m.friction >= 0.0)) r.fail("friction", "must be >= 0");
+  m.restitution = r.number("restitution", m.restitution);
+  if (!(m.restitution > 0.0 && m.restitution <= 1.0)) r.fail("restitution", "must be in (0, 1]");
+  m.rolling_friction = r.number("rolling_friction", m.rolling_friction);
+  if (!(m.rolling_friction >= 0.0)) r.fail("rolling_friction", "must be >= 0");
+  m.local_damping = r.number("local_damping", m.local_damping);
+  if (!(m.local_damping >= 0.0 && m.local_damping < 1.0)) r.fail("local_damping", "must be in [0, 1)");
+  r.rejectUnknownKeys();
+  return m;
+}
+
+MasticConfig parseMastic(const JsonReader& r) {
+  MasticConfig c;
+  const std::string model = r.string("model", "none");
+  if (model == "none")
+    c.model = MasticModel::None;
+  else if (model == "linear")
+    c.model = MasticModel::Linear;
+  else if (model == "burgers")
+    c.model = MasticModel::Burgers;
+  else
+    r.fail("model", "must be \"none\", \"linear\" or \"burgers\"");
+  c.normal_stiffness = r.positive("normal_stiffness", c.normal_stiffness);
+  c.shear_stiffness = r.positive("shear_stiffness", c.shear_stiffness);
+  c.maxwell_stiffness = r.positive("maxwell_stiffness", c.maxwell_stiffness);
+  c.maxwell_viscosity = r.positive("maxwell_viscosity", c.maxwell_viscosity);
+  c.kelvin_stiffness = r.positive("kelvin_stiffness", c.kelvin_stiffness);
+  c.kelvin_viscosity = r.positive("kelvin_viscosity", c.kelvin_viscosity);
+  c.shear_ratio = r.positive("shear_ratio", c.shear_ratio);
+  c.gap_mm = r.positive("gap_mm", c.gap_mm);
+  r.rejectUnknownKeys();
+  return c;
+}
+
+ProcedureConfig parseProcedure(const JsonReader& r) {
+  ProcedureConfig p;
+  const std::string type = r.string("type", "gyratory");
+  if (type == "gyratory")
+    p.type = ProcedureType::Gyratory;
+  else if (type == "static")
+    p.type = ProcedureType::Static;
+  else
+    r.fail("type", "must be \"gyratory\" or \"static\"");
+  p.pressure_kpa = r.positive("pressure_kpa", p.pressure_kpa);
+  if (p.type == ProcedureType::Gyratory) {
+    const double g = r.number("gyrations", p.gyrations);
+    if (!(g >= 1.0 && g == static_cast<int>(g))) r.fail("gyrations", "must be a whole number >= 1");
+    p.gyrations = static_cast<int>(g);
+    p.angle_deg = r.positive("angle_deg", p.angle_deg);
+    if (p.angle_deg > 10.0) r.fail("angle_deg", "must be at most 10 degrees");
+    p.period_s = r.positive("period_s", p.period_s);
+    p.n_ini = static_cast<int>(r.positive("n_ini", p.n_ini));
+    p.n_des = static_cast<int>(r.positive("n_des", p.n_des));
+    p.n_max = static_cast<int>(r.positive("n_max", p.n_max));
+  } else {
+    p.ramp_s = r.positive("ramp_s", p.ramp_s);
+    p.hold_s = r.positive("hold_s", p.hold_s);
+    p.load_steps = static_cast<int>(r.positive("load_steps", p.load_steps));
+  }
+  r.rejectUnknownKeys();
+  return p;
+}
+
+}  // namespace
+
+MixtureConfig parseMixture(const std::string& json_text, const std::string& file, const std::string& base_dir) {
+  nlohmann::json root;
+  try {
+    root = nlohmann::json::parse(json_text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(file + ": not valid JSON: " + e.what());
+  }
+  if (!root.is_object()) throw InputError(file + ": the mixture must be a JSON object");
+  const JsonReader r(root, file);
+  MixtureConfig c;
+  c.file = file;
+
+  const JsonReader g = r.object("gradation");
+  if (g.has("preset")) {
+    c.gradation = gradationPreset(g.string("preset"), file + ": /gradation/preset");
+  } else {
+    c.gradation.sieves_mm = g.numbers("sieves_mm");
+    c.gradation.passing_percent = g.numbers("passing_percent");
+  }
+  g.rejectUnknownKeys();
+  validateGradation(c.gradation, file + ": /gradation");
+
+  c.shapes = r.string("shapes", "");
+  if (!c.shapes.empty() && c.shapes != "spheres") {
+    std::filesystem::path p(c.shapes);
+    if (p.is_relative()) p = std::filesystem::path(base_dir) / p;
+    c.shapes = p.lexically_normal().string();
+    if (!std::filesystem::is_directory(c.shapes)) r.fail("shapes", "no such folder: " + c.shapes);
+  }
+  c.cutoff_mm = r.positive("cutoff_mm", c.cutoff_mm);
+  if (c.cutoff_mm >= c.gradation.sieves_mm.front())
+    r.fail("cutoff_mm", "is not below the largest sieve, so no stone would be modelled");
+
+  const JsonReader mould = r.object("mould");
+  c.mould_diameter_mm = mould.positive("diameter_mm", c.mould_diameter_mm);
+  mould.rejectUnknownKeys();
+  // A stone must fit the mould with room to move: its largest size below half the diameter.
+  if (c.gradation.sieves_mm.front() > 0.5 * c.mould_diameter_mm)
+    mould.fail("diameter_mm", "mould too small for the largest stone (" + std::to_string(c.gradation.sieves_mm.front()) +
+                                  " mm needs a mould of at least twice that)");
+
+  const JsonReader specimen = r.object("specimen");
+  if (specimen.has("mass_g")) c.specimen_mass_g = specimen.positive("mass_g", 0.0);
+  if (specimen.has("height_mm")) c.specimen_height_mm = specimen.positive("height_mm", 0.0);
+  if ((c.specimen_mass_g > 0.0) == (c.specimen_height_mm > 0.0))
+    specimen.fail("", "give exactly one of mass_g and height_mm");
+  specimen.rejectUnknownKeys();
+
+  if (r.has("stone")) c.stone = parseStone(r.object("stone"));
+  if (r.has("mastic")) c.mastic = parseMastic(r.object("mastic"));
+  if (r.has("procedure")) c.procedure = parseProcedure(r.object("procedure"));
+  if (r.has("volumetrics")) {
+    const JsonReader v = r.object("volumetrics");
+    c.volumetrics.gmm = v.number("gmm", 0.0);
+    if (v.has("gmm") && !(c.volumetrics.gmm > 0.0)) v.fail("gmm", "must be a positive number");
+    c.volumetrics.gsb = v.positive("gsb", c.volumetrics.gsb);
+    c.volumetrics.binder_percent = v.number("binder_percent", c.volumetrics.binder_percent);
+    if (!(c.volumetrics.binder_percent >= 0.0 && c.volumetrics.binder_percent < 100.0))
+      v.fail("binder_percent", "must be within 0-100");
+    c.volumetrics.gb = v.positive("gb", c.volumetrics.gb);
+    v.rejectUnknownKeys();
+  }
+  if (r.has("fidelity")) {
+    const JsonReader f = r.object("fidelity");
+    c.fidelity.iou_at_top_size = f.positive("iou_at_top_size", c.fidelity.iou_at_top_size);
+    c.fidelity.iou_at_cutoff = f.positive("iou_at_cutoff", c.fidelity.iou_at_cutoff);
+    if (c.fidelity.iou_at_top_size >= 1.0) f.fail("iou_at_top_size", "must be below 1");
+    if (c.fidelity.iou_at_cutoff >= 1.0) f.fail("iou_at_cutoff", "must be below 1");
+    c.fidelity.max_spheres = static_cast<int>(f.positive("max_spheres", c.fidelity.max_spheres));
+    f.rejectUnknownKeys();
+  }
+  if (r.has("time_step")) {
+    const JsonReader t = r.child("time_step");
+    if (t.value().is_string() && t.value().get<std::string>() == "auto")
+      c.time_step = 0.0;
+    else if (t.value().is_number() && t.value().get<double>() > 0.0)
+      c.time_step = t.value().get<double>();
+    else
+      t.fail("", "must be a positive number or \"auto\"");
+  }
+  if (r.has("settle")) {
+    const JsonReader s = r.object("settle");
+    c.settle_kinetic_energy = s.positive("kinetic_energy_per_stone", c.settle_kinetic_energy);
+    c.settle_max_s = s.positive("max_s", c.settle_max_s);
+    s.rejectUnknownKeys();
+  }
+  if (r.has("output")) {
+    const JsonReader o = r.object("output");
+    c.vtu = o.boolean("vtu", c.vtu);
+    o.rejectUnknownKeys();
+  }
+  if (r.has("seed")) {
+    const double s = r.number("seed");
+    if (!(s >= 0.0 && s == static_cast<double>(static_cast<std::uint64_t>(s)))) r.fail("seed", "must be a whole number >= 0");
+    c.seed = static_cast<std::uint64_t>(s);
+  }
+  r.rejectUnknownKeys();
+  return c;
+}
+
+MixtureConfig loadMixture(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open the mixture file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parseMixture(text.str(), path, std::filesystem::path(path).parent_path().string());
+}
+
+}  // namespace clumpkit::app

@@ -1,0 +1,78 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The mixture JSON of `clumpkit compact`: gradation, shape library, specimen, materials and procedure.
+// Every key is documented in README.md ("Mixture file"). Lengths in the file are in mm (keys say so),
+// pressures in kPa, times in s; the simulation itself runs in SI units.
+#pragma once
+
+#include "mixture.hpp"
+
+#include "clumpkit/dem/world.hpp"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace clumpkit::app {
+
+enum class MasticModel { None, Linear, Burgers };
+enum class ProcedureType { Gyratory, Static };
+
+struct MasticConfig {
+  MasticModel model = MasticModel::None;
+  // Linear: a spring-dashpot bond between stones closer than `gap_mm` (normal and shear).
+  double normal_stiffness = 2e4, shear_stiffness = 1e4;  ///< N/m
+  // Burger's: Maxwell (k_m, c_m) and Kelvin (k_k, c_k) in series, normal and shear.
+  double maxwell_stiffness = 2e4, maxwell_viscosity = 50.0;  ///< N/m, N s/m
+  double kelvin_stiffness = 2e4, kelvin_viscosity = 5.0;
+  double shear_ratio = 0.5;  ///< shear parameters = ratio x normal ones
+  double gap_mm = 0.5;       ///< mastic film acts between stones closer than this
+};
+
+struct ProcedureConfig {
+  ProcedureType type = ProcedureType::Gyratory;
+  int gyrations = 100;
+  double pressure_kpa = 600.0;
+  double angle_deg = 1.25;
+  double period_s = 0.05;  ///< one gyration; fast by default (see README)
+  double ramp_s = 0.05, hold_s = 0.05;  ///< static: ramp to the pressure, then hold
+  int load_steps = 50;                  ///< static: rows in compaction.csv
+  int n_ini = 8, n_des = 100, n_max = 160;
+};
+
+struct VolumetricsConfig {
+  double gmm = 0.0;             ///< maximum specific gravity of the mix; 0 = from gsb and binder
+  double gsb = 2.65;            ///< bulk specific gravity of the aggregate
+  double binder_percent = 5.0;  ///< by total mix mass
+  double gb = 1.03;             ///< binder specific gravity
+};
+
+struct FidelityConfig {
+  double iou_at_top_size = 0.90;  ///< target IoU for the largest stones
+  double iou_at_cutoff = 0.80;    ///< target IoU at the cut-off size (linear in size between)
+  int max_spheres = 40;
+};
+
+struct MixtureConfig {
+  std::string file;
+  Gradation gradation;
+  std::string shapes;  ///< folder of meshes / clumpkit-clump files, or "spheres"
+  double cutoff_mm = 2.36;
+  double mould_diameter_mm = 100.0;
+  double specimen_mass_g = 0.0, specimen_height_mm = 0.0;  ///< one of them
+  dem::MaterialDef stone;
+  MasticConfig mastic;
+  ProcedureConfig procedure;
+  VolumetricsConfig volumetrics;
+  FidelityConfig fidelity;
+  double time_step = 0.0;          ///< s; 0 = auto
+  double settle_kinetic_energy = 1e-6;  ///< J per stone: settling stops below this mean kinetic energy
+  double settle_max_s = 1.0;
+  bool vtu = true;
+  std::uint64_t seed = 1;
+};
+
+/// Reads and validates a mixture file; relative paths are resolved against the file's folder.
+MixtureConfig loadMixture(const std::string& path);
+MixtureConfig parseMixture(const std::string& json_text, const std::string& file, const std::string& base_dir);
+
+}  // namespace clumpkit::app

@@ -1,0 +1,269 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Broad phase: Verlet lists of member-sphere pairs from a cell list.
+//
+// Cells are sized for the median sphere (2 r + skin). Each pair is owned by its larger sphere (ties: the
+// lower index), and an owner searches as many cell rings as its own reach (2 r_i + skin) needs, so a
+// 1:10 size ratio costs wider searches only for the few large spheres. Pairs inside one clump are never
+// listed. The list order is canonical (owner, then partner index), which makes force sums independent of
+// when rebuilds happen and of the thread count. Contact history moves from the old list to the new one.
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "wall_geometry.hpp"
+#include "world_impl.hpp"
+
+namespace clumpkit::dem {
+namespace {
+
+inline bool owns(int i, int j, const std::vector<double>& r) {
+  return r[i] > r[j] || (r[i] == r[j] && i < j);
+}
+
+inline int cellCoord(double x, double lo, double h, int n) {
+  double f = (x - lo) / h;
+  if (!(f >= 0.0)) f = 0.0;  // also NaN
+  if (f > n - 1) f = n - 1;
+  return static_cast<int>(f);
+}
+
+}  // namespace
+
+void World::Impl::saveActiveContacts() {
+  old_i.clear();
+  old_j.clear();
+  old_shear.clear();
+  old_roll.clear();
+  for (size_t p = 0; p < pair_i.size(); ++p) {
+    if (!pair_active[p]) continue;
+    old_i.push_back(pair_i[p]);
+    old_j.push_back(pair_j[p]);
+    old_shear.push_back(any_friction ? pair_shear[p] : Vec3::Zero());
+    old_roll.push_back(any_rolling ? pair_roll[p] : Vec3::Zero());
+  }
+  old_ws.clear();
+  old_ww.clear();
+  old_wshear.clear();
+  old_wroll.clear();
+  for (size_t p = 0; p < wpair_s.size(); ++p) {
+    if (!wpair_active[p]) continue;
+    old_ws.push_back(wpair_s[p]);
+    old_ww.push_back(wpair_w[p]);
+    old_wshear.push_back(any_friction ? wpair_shear[p] : Vec3::Zero());
+    old_wroll.push_back(any_rolling ? wpair_roll[p] : Vec3::Zero());
+  }
+}
+
+void World::Impl::rebuildNeighbours() {
+  const int ns = numSpheres();
+  const int nc = numClumps();
+  if (!dirty || !pair_i.empty() || !wpair_s.empty()) saveActiveContacts();
+  dirty = false;
+
+  // Bounds of the finite sphere positions.
+  Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
+  for (int s = 0; s < ns; ++s) {
+    const Vec3& x = sph_pos[s];
+    if (!std::isfinite(x.sum())) continue;
+    lo = lo.cwiseMin(x);
+    hi = hi.cwiseMax(x);
+  }
+  if (!(lo.x() <= hi.x())) lo = hi = Vec3::Zero();
+  box_lo = lo;
+  box_hi = hi;
+
+  if (cell_radius <= 0.0 && ns > 0) {
+    std::vector<double> r(sph_rad);
+    std::nth_element(r.begin(), r.begin() + ns / 2, r.end());
+    cell_radius = std::max(r[static_cast<size_t>(ns / 2)], max_radius / 6.0);
+    if (max_radius <= 1.5 * cell_radius) cell_radius = max_radius;
+  }
+  double h = std::max(2.0 * cell_radius + skin, 1e-300);
+  const Vec3 ext = hi - lo;
+  int nx, ny, nz;
+  const double max_cells = 2.0 * ns + 1024.0;
+  for (;;) {
+    const double fx = std::floor(ext.x() / h) + 1, fy = std::floor(ext.y() / h) + 1, fz = std::floor(ext.z() / h) + 1;
+    if (fx * fy * fz <= max_cells) {
+      nx = static_cast<int>(fx);
+      ny = static_cast<int>(fy);
+      nz = static_cast<int>(fz);
+      break;
+    }
+    h *= 1.25;
+  }
+  const int ncell = nx * ny * nz;
+
+  // Counting sort of the spheres into cells (ascending index inside a cell).
+  cell_start.assign(static_cast<size_t>(ncell) + 1, 0);
+  sphere_cell.resize(static_cast<size_t>(ns));
+  for (int s = 0; s < ns; ++s) {
+    const Vec3& x = sph_pos[s];
+    const int c = (cellCoord(x.z(), lo.z(), h, nz) * ny + cellCoord(x.y(), lo.y(), h, ny)) * nx +
+                  cellCoord(x.x(), lo.x(), h, nx);
+    sphere_cell[s] = c;
+    ++cell_start[static_cast<size_t>(c) + 1];
+  }
+  for (int c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
+  cell_items.resize(static_cast<size_t>(ns));
+  {
+    std::vector<int> cursor(cell_start.begin(), cell_start.end() - 1);
+    for (int s = 0; s < ns; ++s) cell_items[static_cast<size_t>(cursor[sphere_cell[s]]++)] = s;
+  }
+
+  // Owned neighbours of each sphere, then walls; threads take contiguous sphere ranges and their
+  // buffers are joined in order.
+  owner_start.assign(static_cast<size_t>(ns) + 1, 0);
+  wall_start.assign(static_cast<size_t>(ns) + 1, 0);
+  const int nw = static_cast<int>(walls.size());
+  const int nthreads = std::max(1, threads);
+  thread_pairs.resize(static_cast<size_t>(nthreads));
+  thread_wpairs.resize(static_cast<size_t>(nthreads));
+  int used_threads = 1;
+#pragma omp parallel num_threads(nthreads) if (nthreads > 1)
+  {
+    const int t = omp_get_thread_num();
+    const int nt = omp_get_num_threads();
+#pragma omp single
+    used_threads = nt;
+    auto& out = thread_pairs[static_cast<size_t>(t)];
+    auto& wout = thread_wpairs[static_cast<size_t>(t)];
+    out.clear();
+    wout.clear();
+    const int s0 = static_cast<int>(static_cast<long long>(ns) * t / nt);
+    const int s1 = static_cast<int>(static_cast<long long>(ns) * (t + 1) / nt);
+    for (int i = s0; i < s1; ++i) {
+      const Vec3 xi = sph_pos[i];
+      const double ri = sph_rad[i];
+      const int ci = sph_clump[i];
+      const int cell = sphere_cell[i];
+      const int cx = cell % nx, cy = (cell / nx) % ny, cz = cell / (nx * ny);
+      const int reach = std::max(1, static_cast<int>(std::ceil((2.0 * ri + skin) / h)));
+      const size_t begin = out.size();
+      for (int z = std::max(0, cz - reach); z <= std::min(nz - 1, cz + reach); ++z)
+        for (int y = std::max(0, cy - reach); y <= std::min(ny - 1, cy + reach); ++y) {
+          const int row = (z * ny + y) * nx;
+          const int c0 = cell_start[row + std::max(0, cx - reach)];
+          const int c1 = cell_start[row + std::min(nx - 1, cx + reach) + 1];
+          for (int k = c0; k < c1; ++k) {
+            const int j = cell_items[k];
+            if (sph_clump[j] == ci || !owns(i, j, sph_rad)) continue;
+            const double cut = ri + sph_rad[j] + skin;
+            if ((sph_pos[j] - xi).squaredNorm() < cut * cut) out.push_back(j);
+          }
+        }
+      std::sort(out.begin() + static_cast<std::ptrdiff_t>(begin), out.end());
+      owner_start[static_cast<size_t>(i) + 1] = static_cast<int>(out.size() - begin);
+      int nwall = 0;
+      for (int w = 0; w < nw; ++w) {
+        double gap;
+        Vec3 u;
+        wallGap(walls[static_cast<size_t>(w)], xi, gap, u);
+        if (gap < ri + skin) {
+          wout.push_back(w);
+          ++nwall;
+        }
+      }
+      wall_start[static_cast<size_t>(i) + 1] = nwall;
+    }
+  }
+  for (int s = 0; s < ns; ++s) {
+    owner_start[s + 1] += owner_start[s];
+    wall_start[s + 1] += wall_start[s];
+  }
+  const int np = owner_start[ns];
+  const int nwp = wall_start[ns];
+  pair_i.resize(static_cast<size_t>(np));
+  pair_j.resize(static_cast<size_t>(np));
+  wpair_s.resize(static_cast<size_t>(nwp));
+  wpair_w.resize(static_cast<size_t>(nwp));
+  {
+    size_t at = 0, wat = 0;
+    for (int t = 0; t < used_threads; ++t) {
+      const auto& in = thread_pairs[static_cast<size_t>(t)];
+      std::copy(in.begin(), in.end(), pair_j.begin() + static_cast<std::ptrdiff_t>(at));
+      at += in.size();
+      const auto& win = thread_wpairs[static_cast<size_t>(t)];
+      std::copy(win.begin(), win.end(), wpair_w.begin() + static_cast<std::ptrdiff_t>(wat));
+      wat += win.size();
+    }
+  }
+  for (int s = 0; s < ns; ++s) {
+    for (int p = owner_start[s]; p < owner_start[s + 1]; ++p) pair_i[p] = s;
+    for (int p = wall_start[s]; p < wall_start[s + 1]; ++p) wpair_s[p] = s;
+  }
+
+  // Carry the history of contacts that were active.
+  pair_active.assign(static_cast<size_t>(np), 0);
+  wpair_active.assign(static_cast<size_t>(nwp), 0);
+  pair_force.resize(static_cast<size_t>(np));
+  wpair_force.resize(static_cast<size_t>(nwp));
+  wpair_wall_vel.resize(static_cast<size_t>(nwp));
+  if (any_friction) {
+    pair_shear.assign(static_cast<size_t>(np), Vec3::Zero());
+    wpair_shear.assign(static_cast<size_t>(nwp), Vec3::Zero());
+  }
+  if (any_rolling) {
+    pair_roll.assign(static_cast<size_t>(np), Vec3::Zero());
+    wpair_roll.assign(static_cast<size_t>(nwp), Vec3::Zero());
+    pair_roll_torque.resize(static_cast<size_t>(np));
+    wpair_roll_torque.resize(static_cast<size_t>(nwp));
+  }
+  const int nold = static_cast<int>(old_i.size());
+  const int nwold = static_cast<int>(old_ws.size());
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
+  for (int s = 0; s < ns; ++s) {
+    if (owner_start[s] < owner_start[s + 1] && nold > 0) {
+      int k = static_cast<int>(std::lower_bound(old_i.begin(), old_i.end(), s) - old_i.begin());
+      for (int p = owner_start[s]; p < owner_start[s + 1] && k < nold && old_i[k] == s; ++p) {
+        while (k < nold && old_i[k] == s && old_j[k] < pair_j[p]) ++k;
+        if (k < nold && old_i[k] == s && old_j[k] == pair_j[p]) {
+          pair_active[p] = 1;
+          if (any_friction) pair_shear[p] = old_shear[k];
+          if (any_rolling) pair_roll[p] = old_roll[k];
+          ++k;
+        }
+      }
+    }
+    if (wall_start[s] < wall_start[s + 1] && nwold > 0) {
+      int k = static_cast<int>(std::lower_bound(old_ws.begin(), old_ws.end(), s) - old_ws.begin());
+      for (int p = wall_start[s]; p < wall_start[s + 1] && k < nwold && old_ws[k] == s; ++p) {
+        while (k < nwold && old_ws[k] == s && old_ww[k] < wpair_w[p]) ++k;
+        if (k < nwold && old_ws[k] == s && old_ww[k] == wpair_w[p]) {
+          wpair_active[p] = 1;
+          if (any_friction) wpair_shear[p] = old_wshear[k];
+          if (any_rolling) wpair_roll[p] = old_wroll[k];
+          ++k;
+        }
+      }
+    }
+  }
+  // Pairs carried over as active but not evaluated yet hold no force.
+  for (int p = 0; p < np; ++p)
+    if (pair_active[p]) pair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero(), 0.0};
+  for (int p = 0; p < nwp; ++p)
+    if (wpair_active[p]) wpair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero(), 0.0};
+
+  // Per-clump adjacency (2 * pair + side) in pair order: the fixed order of the force sums.
+  adj_start.assign(static_cast<size_t>(nc) + 1, 0);
+  for (int p = 0; p < np; ++p) {
+    ++adj_start[static_cast<size_t>(sph_clump[pair_i[p]]) + 1];
+    ++adj_start[static_cast<size_t>(sph_clump[pair_j[p]]) + 1];
+  }
+  for (int c = 0; c < nc; ++c) adj_start[c + 1] += adj_start[c];
+  adj.resize(static_cast<size_t>(adj_start[nc]));
+  adj_cursor.assign(adj_start.begin(), adj_start.end() - 1);
+  for (int p = 0; p < np; ++p) {
+    adj[static_cast<size_t>(adj_cursor[sph_clump[pair_i[p]]]++)] = 2 * p;
+    adj[static_cast<size_t>(adj_cursor[sph_clump[pair_j[p]]]++)] = 2 * p + 1;
+  }
+
+  for (int c = 0; c < nc; ++c) {
+    ref_pos[c] = pos[c];
+    ref_angle[c] = 0.0;
+  }
+  wall_ref = walls;
+}
+
+}  // namespace clumpkit::dem

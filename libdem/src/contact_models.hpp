@@ -1,0 +1,45 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Contact laws as small structs; the pair kernels are templated on them so a scene pays only for the
+// features it turns on.
+#pragma once
+
+#include <cmath>
+
+#include "world_impl.hpp"
+
+namespace clumpkit::dem {
+
+/// Linear spring-dashpot: constant k_n, k_t; c = 2 zeta sqrt(m* k).
+struct LinearLaw {
+  static void stiffness(const PairParams& p, double /*reff*/, double /*overlap*/, double& kn, double& kt) {
+    kn = p.kn;
+    kt = p.kt;
+  }
+  static double normalDamping(const PairParams& p, double kn, double meff) {
+    return 2.0 * p.zeta * std::sqrt(meff * kn);
+  }
+  static double tangentialDamping(const PairParams& p, double kt, double meff) {
+    return 2.0 * p.zeta * std::sqrt(meff * kt);
+  }
+  /// Elastic energy of the normal spring at this overlap.
+  static double normalEnergy(double kn, double overlap) { return 0.5 * kn * overlap * overlap; }
+};
+
+/// Hertz-Mindlin (no-slip Mindlin tangential stiffness), LIGGGHTS form:
+/// k_n = 4/3 E* sqrt(R* d), k_t = 8 G* sqrt(R* d), c = 2 sqrt(5/6) zeta sqrt(S m*), S_n = 2 E* sqrt(R* d).
+struct HertzLaw {
+  static void stiffness(const PairParams& p, double reff, double overlap, double& kn, double& kt) {
+    const double a = std::sqrt(reff * overlap);
+    kn = 4.0 / 3.0 * p.e_star * a;
+    kt = 8.0 * p.g_star * a;
+  }
+  static double normalDamping(const PairParams& p, double kn, double meff) {
+    return 2.0 * 0.9128709291752769 * p.zeta * std::sqrt(1.5 * kn * meff);
+  }
+  static double tangentialDamping(const PairParams& p, double kt, double meff) {
+    return 2.0 * 0.9128709291752769 * p.zeta * std::sqrt(kt * meff);
+  }
+  static double normalEnergy(double kn, double overlap) { return 0.4 * kn * overlap * overlap; }
+};
+
+}  // namespace clumpkit::dem

@@ -1,0 +1,344 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Narrow phase and contact forces over the Verlet lists, then the per-clump force sums.
+//
+// Each pair writes only its own record, so the pair loop runs in parallel without atomics; every clump
+// then sums its records in pair order. Sums are formed in the same order for any thread count, so the
+// trajectory is bit-identical on 1 and 2 threads. Work is split in fixed blocks of owner spheres and the
+// block totals (energy dissipated, contact count, overlap) are combined in block order.
+#include <algorithm>
+#include <cmath>
+
+#include "contact_models.hpp"
+#include "wall_geometry.hpp"
+#include "world_impl.hpp"
+
+namespace clumpkit::dem {
+namespace {
+
+constexpr int kBlock = 512;  // owner spheres per block of the pair loop
+
+struct Contact {
+  Vec3 f;        ///< force on the first body
+  Vec3 rolling;  ///< rolling torque on the first body
+};
+
+/// Normal, tangential and rolling law for one contact. n points from body 1 to body 2; vrel is the
+/// velocity of body 1 relative to body 2 at the contact point; wrel = w1 - w2, wsum = w1 + w2.
+template <class Law, bool kFriction, bool kRolling, bool kDamping>
+inline Contact resolve(const PairParams& pp, double overlap, const Vec3& n, const Vec3& vrel, const Vec3& wrel,
+                       const Vec3& wsum, double reff, double meff, double dt, bool was_active, Vec3* shear,
+                       Vec3* roll, BlockTotals& tot) {
+  double kn, kt;
+  Law::stiffness(pp, reff, overlap, kn, kt);
+  const double vn = vrel.dot(n);
+  double fn = kn * overlap;
+  if constexpr (kDamping) {
+    const double cn = Law::normalDamping(pp, kn, meff);
+    fn += cn * vn;
+    tot.dissipated_damping += cn * vn * vn * dt;
+  }
+  Contact out;
+  out.f = -fn * n;
+  const double fn_pos = std::max(fn, 0.0);
+  if constexpr (kFriction) {
+    const Vec3 vt = vrel - vn * n;
+    Vec3 xi = *shear;
+    if (was_active) {
+      // Carry the spring into the new tangent plane (Luding 2008), keep its length, and turn it with the
+      // pair's mean spin about the normal.
+      const double len2 = xi.squaredNorm();
+      if (len2 > 0.0) {
+        xi -= xi.dot(n) * n;
+        xi -= (0.5 * dt * wsum.dot(n)) * n.cross(xi);
+        const double new2 = xi.squaredNorm();
+        if (new2 > 0.0) xi *= std::sqrt(len2 / new2);
+      }
+    } else {
+      xi.setZero();
+    }
+    xi += dt * vt;
+    Vec3 ft = -kt * xi;
+    double ct = 0.0;
+    if constexpr (kDamping) {
+      ct = Law::tangentialDamping(pp, kt, meff);
+      ft -= ct * vt;
+    }
+    const double fmax = pp.friction * fn_pos;
+    const double ft2 = ft.squaredNorm();
+    if (ft2 > fmax * fmax) {
+      ft *= fmax / std::sqrt(ft2);
+      const Vec3 xi_slip = kt > 0.0 ? Vec3(-ft / kt) : Vec3::Zero();
+      tot.dissipated_friction += fmax * (xi - xi_slip).norm();
+      xi = xi_slip;
+    } else if constexpr (kDamping) {
+      tot.dissipated_damping += ct * vt.squaredNorm() * dt;
+    }
+    *shear = xi;
+    out.f += ft;
+  }
+  if constexpr (kRolling) {
+    // EPSD rolling spring: k_r = 2.25 k_n mu_r^2 R*^2, torque capped at mu_r R* F_n.
+    const double kr = 2.25 * kn * pp.rolling * pp.rolling * reff * reff;
+    Vec3 m = was_active ? *roll : Vec3::Zero();
+    const double len2 = m.squaredNorm();
+    if (len2 > 0.0) {
+      m -= m.dot(n) * n;
+      const double new2 = m.squaredNorm();
+      if (new2 > 0.0) m *= std::sqrt(len2 / new2);
+    }
+    const Vec3 wr = wrel - wrel.dot(n) * n;
+    m -= (kr * dt) * wr;
+    const double mmax = pp.rolling * reff * fn_pos;
+    const double m2 = m.squaredNorm();
+    if (m2 > mmax * mmax) {
+      const Vec3 capped = m * (mmax / std::sqrt(m2));
+      if (kr > 0.0) tot.dissipated_friction += mmax * (m - capped).norm() / kr;
+      m = capped;
+    }
+    *roll = m;
+    out.rolling = m;
+  } else {
+    (void)roll;
+    (void)wrel;
+  }
+  (void)wsum;
+  return out;
+}
+
+template <class Law, bool kFriction, bool kRolling, bool kDamping>
+void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
+  const double dt = m.dt;
+  const Vec3* __restrict pos = m.sph_pos.data();
+  const Vec3* __restrict off = m.sph_off.data();
+  const double* __restrict rad = m.sph_rad.data();
+  const int* __restrict owner = m.sph_clump.data();
+  const int* __restrict pj = m.pair_j.data();
+  const int* __restrict pi = m.pair_i.data();
+  std::uint8_t* __restrict active = m.pair_active.data();
+  PairForce* __restrict rec = m.pair_force.data();
+  const int nmat = static_cast<int>(m.materials.size());
+
+  for (int p = m.owner_start[s0]; p < m.owner_start[s1]; ++p) {
+    const int i = pi[p], j = pj[p];
+    const Vec3 d = pos[j] - pos[i];
+    const double rsum = rad[i] + rad[j];
+    const double dist2 = d.squaredNorm();
+    if (!(dist2 < rsum * rsum)) {
+      if (active[p]) {
+        active[p] = 0;
+        if constexpr (kFriction) m.pair_shear[p].setZero();
+        if constexpr (kRolling) m.pair_roll[p].setZero();
+      }
+      continue;
+    }
+    const double dist = std::sqrt(dist2);
+    const Vec3 n = dist > 0.0 ? Vec3(d / dist) : Vec3::UnitZ();
+    const double overlap = rsum - dist;
+    const int ci = owner[i], cj = owner[j];
+    const double li = rad[i] - 0.5 * overlap, lj = rad[j] - 0.5 * overlap;
+    const Vec3 ai = off[i] + li * n, aj = off[j] - lj * n;
+    const Vec3& wi = m.omega[ci];
+    const Vec3& wj = m.omega[cj];
+    const Vec3 vrel = m.vel[ci] + wi.cross(ai) - m.vel[cj] - wj.cross(aj);
+    const PairParams& pp = m.pair_params[m.clump_material[ci] * nmat + m.clump_material[cj]];
+    const double reff = rad[i] * rad[j] / rsum;
+    double meff = 0.0;
+    if constexpr (kDamping) meff = m.mass[ci] * m.mass[cj] / (m.mass[ci] + m.mass[cj]);
+    Vec3* shear = nullptr;
+    Vec3* roll = nullptr;
+    if constexpr (kFriction) shear = &m.pair_shear[p];
+    if constexpr (kRolling) roll = &m.pair_roll[p];
+    const Contact c = resolve<Law, kFriction, kRolling, kDamping>(pp, overlap, n, vrel, wi - wj, wi + wj, reff, meff,
+                                                                  dt, active[p] != 0, shear, roll, tot);
+    active[p] = 1;
+    rec[p].force = c.f;
+    rec[p].moment = n.cross(c.f);
+    rec[p].half_overlap = 0.5 * overlap;
+    if constexpr (kRolling) m.pair_roll_torque[p] = c.rolling;
+    ++tot.contacts;
+    const double ratio = overlap / std::min(rad[i], rad[j]);
+    if (ratio > tot.max_overlap_ratio) {
+      tot.max_overlap_ratio = ratio;
+      tot.worst_clump = rad[i] <= rad[j] ? ci : cj;
+    }
+  }
+
+  for (int p = m.wall_start[s0]; p < m.wall_start[s1]; ++p) {
+    const int s = m.wpair_s[p];
+    const WallState& wall = m.walls[static_cast<size_t>(m.wpair_w[p])];
+    double gap;
+    Vec3 n;
+    wallGap(wall, pos[s], gap, n);
+    const double overlap = rad[s] - gap;
+    if (!(overlap > 0.0)) {
+      if (m.wpair_active[p]) {
+        m.wpair_active[p] = 0;
+        if constexpr (kFriction) m.wpair_shear[p].setZero();
+        if constexpr (kRolling) m.wpair_roll[p].setZero();
+      }
+      continue;
+    }
+    const int c = owner[s];
+    const double lever = rad[s] - 0.5 * overlap;
+    const Vec3 a = off[s] + lever * n;
+    const Vec3 cp = pos[s] + lever * n;
+    const Vec3 vw = wallVelocity(wall, cp);
+    const Vec3& w = m.omega[c];
+    const Vec3 vrel = m.vel[c] + w.cross(a) - vw;
+    const PairParams& pp = m.pair_params[m.clump_material[c] * nmat + wall.def.material];
+    Vec3* shear = nullptr;
+    Vec3* roll = nullptr;
+    if constexpr (kFriction) shear = &m.wpair_shear[p];
+    if constexpr (kRolling) roll = &m.wpair_roll[p];
+    const Contact ct = resolve<Law, kFriction, kRolling, kDamping>(
+        pp, overlap, n, vrel, w - wall.angular_velocity, w + wall.angular_velocity, rad[s], m.mass[c], dt,
+        m.wpair_active[p] != 0, shear, roll, tot);
+    m.wpair_active[p] = 1;
+    m.wpair_force[p].force = ct.f;
+    m.wpair_force[p].moment = n.cross(ct.f);
+    m.wpair_force[p].half_overlap = 0.5 * overlap;
+    m.wpair_wall_vel[p] = vw;
+    if constexpr (kRolling) m.wpair_roll_torque[p] = ct.rolling;
+    ++tot.contacts;
+    const double ratio = overlap / rad[s];
+    if (ratio > tot.max_overlap_ratio) {
+      tot.max_overlap_ratio = ratio;
+      tot.worst_clump = c;
+    }
+  }
+}
+
+using BlockFn = void (*)(World::Impl&, int, int, BlockTotals&);
+
+template <class Law, bool F, bool R>
+BlockFn pickDamping(bool damping) {
+  return damping ? &contactBlock<Law, F, R, true> : &contactBlock<Law, F, R, false>;
+}
+template <class Law, bool F>
+BlockFn pickRolling(bool rolling, bool damping) {
+  return rolling ? pickDamping<Law, F, true>(damping) : pickDamping<Law, F, false>(damping);
+}
+template <class Law>
+BlockFn pickFriction(bool friction, bool rolling, bool damping) {
+  return friction ? pickRolling<Law, true>(rolling, damping) : pickRolling<Law, false>(rolling, damping);
+}
+
+}  // namespace
+
+void World::Impl::computeContactForces(StepStats& stats) {
+  // The kernel is chosen once per call from what the scene turns on.
+  const BlockFn kernel = any_hertz ? pickFriction<HertzLaw>(any_friction, any_rolling, any_damping)
+                                   : pickFriction<LinearLaw>(any_friction, any_rolling, any_damping);
+  const int ns = numSpheres();
+  const int nblocks = (ns + kBlock - 1) / kBlock;
+  block_totals.assign(static_cast<size_t>(nblocks), BlockTotals{});
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
+  for (int b = 0; b < nblocks; ++b)
+    kernel(*this, b * kBlock, std::min(ns, (b + 1) * kBlock), block_totals[static_cast<size_t>(b)]);
+  BlockTotals total;
+  for (const auto& t : block_totals) {
+    total.dissipated_damping += t.dissipated_damping;
+    total.dissipated_friction += t.dissipated_friction;
+    total.contacts += t.contacts;
+    if (t.max_overlap_ratio > total.max_overlap_ratio) {
+      total.max_overlap_ratio = t.max_overlap_ratio;
+      total.worst_clump = t.worst_clump;
+    }
+  }
+  dissipated_damping += total.dissipated_damping;
+  dissipated_friction += total.dissipated_friction;
+  stats.contacts = total.contacts;
+  stats.max_overlap_ratio = total.max_overlap_ratio;
+  stats.bad_clump = total.worst_clump;
+}
+
+void World::Impl::reduceForces() {
+  const int nc = numClumps();
+  const Vec3 g = def.gravity;
+  const bool rolling = any_rolling;
+  const bool local = any_local_damping;
+  const bool external = !ext_force.empty();
+  if (local) clump_loss.assign(static_cast<size_t>(nc), 0.0);
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
+  for (int c = 0; c < nc; ++c) {
+    Vec3 f = mass[c] * g;
+    Vec3 t = Vec3::Zero();
+    if (external) {
+      f += ext_force[c];
+      t += ext_torque[c];
+    }
+    for (int e = adj_start[c]; e < adj_start[c + 1]; ++e) {
+      const int p = adj[e] >> 1;
+      if (!pair_active[p]) continue;
+      const PairForce& rec = pair_force[p];
+      if (adj[e] & 1) {
+        const int s = pair_j[p];
+        f -= rec.force;
+        t += rec.force.cross(sph_off[s]) + (sph_rad[s] - rec.half_overlap) * rec.moment;
+        if (rolling) t -= pair_roll_torque[p];
+      } else {
+        const int s = pair_i[p];
+        f += rec.force;
+        t += sph_off[s].cross(rec.force) + (sph_rad[s] - rec.half_overlap) * rec.moment;
+        if (rolling) t += pair_roll_torque[p];
+      }
+    }
+    const int first = clump_first[c];
+    const int last = first + shapes[static_cast<size_t>(clump_shape[c])].count;
+    for (int p = wall_start[first]; p < wall_start[last]; ++p) {
+      if (!wpair_active[p]) continue;
+      const PairForce& rec = wpair_force[p];
+      const int s = wpair_s[p];
+      f += rec.force;
+      t += sph_off[s].cross(rec.force) + (sph_rad[s] - rec.half_overlap) * rec.moment;
+      if (rolling) t += wpair_roll_torque[p];
+    }
+    if (local) {
+      // PFC local damping: each component reduced by alpha |F| against the velocity.
+      const double alpha = materials[static_cast<size_t>(clump_material[c])].local_damping;
+      if (alpha > 0.0) {
+        double loss = 0.0;
+        for (int k = 0; k < 3; ++k) {
+          const double v = vel[c](k), w = omega[c](k);
+          const double df = alpha * std::abs(f(k)) * ((v > 0.0) - (v < 0.0));
+          const double dm = alpha * std::abs(t(k)) * ((w > 0.0) - (w < 0.0));
+          f(k) -= df;
+          t(k) -= dm;
+          loss += (df * v + dm * w) * dt;
+        }
+        clump_loss[c] = loss;
+      }
+    }
+    force[c] = f;
+    torque[c] = t;
+  }
+  if (local)
+    for (int c = 0; c < nc; ++c) dissipated_damping += clump_loss[c];
+
+  // Wall totals in wall-pair order.
+  for (auto& w : walls) w.force.setZero();
+  std::fill(wall_contacts.begin(), wall_contacts.end(), 0);
+  std::fill(wall_kn.begin(), wall_kn.end(), 0.0);
+  const int nmat = static_cast<int>(materials.size());
+  for (size_t p = 0; p < wpair_s.size(); ++p) {
+    if (!wpair_active[p]) continue;
+    const int w = wpair_w[p];
+    WallState& wall = walls[static_cast<size_t>(w)];
+    const Vec3& f = wpair_force[p].force;
+    wall.force -= f;
+    wall.work += dt * f.dot(wpair_wall_vel[p]);
+    ++wall_contacts[static_cast<size_t>(w)];
+    const int s = wpair_s[p];
+    const PairParams& pp = pair_params[clump_material[sph_clump[s]] * nmat + wall.def.material];
+    double kn, kt;
+    if (any_hertz)
+      HertzLaw::stiffness(pp, sph_rad[s], 2.0 * wpair_force[p].half_overlap, kn, kt);
+    else
+      LinearLaw::stiffness(pp, sph_rad[s], 0.0, kn, kt);
+    wall_kn[static_cast<size_t>(w)] += kn;
+  }
+  for (size_t w = 0; w < walls.size(); ++w)
+    if (wall_contacts[w] > 0) wall_kn[w] /= wall_contacts[w];
+}
+
+}  // namespace clumpkit::dem

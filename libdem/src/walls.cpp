@@ -1,0 +1,66 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Wall motion: fixed, prescribed velocity, prescribed rotation about the wall point, and PFC-style servo
+// control (v = G (F_target - F), G = alpha / (k_n N_c dt), speed capped).
+#include <algorithm>
+#include <cmath>
+
+#include "wall_geometry.hpp"
+#include "world_impl.hpp"
+
+namespace clumpkit::dem {
+
+void World::Impl::moveWalls() {
+  for (auto& w : walls) {
+    switch (w.def.motion) {
+      case WallMotion::Fixed:
+        break;
+      case WallMotion::Velocity:
+      case WallMotion::Servo:
+        w.point += dt * w.velocity;
+        break;
+      case WallMotion::Rotation: {
+        const double rate = w.angular_velocity.norm();
+        if (rate > 0.0) {
+          const Eigen::AngleAxisd turn(rate * dt, w.angular_velocity / rate);
+          w.normal = (turn * w.normal).normalized();
+        }
+        break;
+      }
+    }
+  }
+}
+
+void World::Impl::updateServos() {
+  for (size_t k = 0; k < walls.size(); ++k) {
+    WallState& w = walls[k];
+    if (w.def.motion != WallMotion::Servo) continue;
+    const double pushed = -w.force.dot(w.normal);  // the particles press the wall against its normal
+    double speed = w.def.servo_max_speed;
+    if (wall_contacts[k] > 0 && wall_kn[k] > 0.0) {
+      const double gain = w.def.servo_gain / (wall_kn[k] * wall_contacts[k] * dt);
+      speed = gain * (w.def.servo_target_force - pushed);
+    }
+    speed = std::clamp(speed, -w.def.servo_max_speed, w.def.servo_max_speed);
+    w.velocity = speed * w.normal;
+  }
+}
+
+// Largest change of the gap function over the box [lo, hi] since the last rebuild: |dp| + |dn| D + |dR|
+// with D the farthest box corner from the old wall point (for a cylinder the projector changes by at
+// most 2 |da|).
+double World::Impl::wallMoveBound(int k, const Vec3& lo, const Vec3& hi) const {
+  const WallState& now = walls[static_cast<size_t>(k)];
+  const WallState& then = wall_ref[static_cast<size_t>(k)];
+  const double dp = (now.point - then.point).norm();
+  const double dn = (now.normal - then.normal).norm();
+  const double dr = std::abs(now.def.radius - then.def.radius);
+  if (dn == 0.0) return dp + dr;
+  double far = 0.0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const Vec3 x((corner & 1) ? hi.x() : lo.x(), (corner & 2) ? hi.y() : lo.y(), (corner & 4) ? hi.z() : lo.z());
+    far = std::max(far, (x - then.point).norm());
+  }
+  return dp + 2.0 * dn * (far + now.def.radius) + dr;
+}
+
+}  // namespace clumpkit::dem

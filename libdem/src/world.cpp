@@ -1,0 +1,476 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// dem::World: scene set-up, validation and the step pipeline.
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "world_impl.hpp"
+
+namespace clumpkit::dem {
+namespace {
+
+bool finite(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
+bool finite(const Mat3& m) { return m.allFinite(); }
+
+std::string label(const std::string& kind, int index, const std::string& name) {
+  std::ostringstream os;
+  os << kind << " " << index;
+  if (!name.empty()) os << " '" << name << "'";
+  return os.str();
+}
+
+
+/// Moments below this fraction of the largest are treated as zero (LAMMPS does the same).
+constexpr double kDegenerateMoment = 1e-7;
+
+using Clock = std::chrono::steady_clock;
+double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+}  // namespace
+
+World::World(const WorldDef& def) : impl_(std::make_unique<Impl>()) {
+  if (!finite(def.gravity)) throw Error("world: gravity must be finite");
+  if (!std::isfinite(def.time_step)) throw Error("world: time_step must be finite");
+  if (!(def.time_step_safety > 0.0 && def.time_step_safety <= 1.0))
+    throw Error("world: time_step_safety must be in (0, 1]");
+  if (!std::isfinite(def.verlet_skin)) throw Error("world: verlet_skin must be finite");
+  if (!(def.max_overlap_ratio > 0.0)) throw Error("world: max_overlap_ratio must be > 0");
+  if (def.threads < 1) throw Error("world: threads must be >= 1");
+  impl_->def = def;
+  impl_->threads = def.threads;
+}
+World::~World() = default;
+World::World(World&&) noexcept = default;
+World& World::operator=(World&&) noexcept = default;
+
+MaterialId World::addMaterial(const MaterialDef& def) {
+  auto& m = *impl_;
+  const std::string what = label("material", static_cast<int>(m.materials.size()), def.name);
+  auto positive = [&](double v, const char* key) {
+    if (!(v > 0.0) || !std::isfinite(v)) throw Error(what + ": " + key + " must be > 0");
+  };
+  auto nonNegative = [&](double v, const char* key) {
+    if (!(v >= 0.0) || !std::isfinite(v)) throw Error(what + ": " + key + " must be >= 0");
+  };
+  positive(def.density, "density");
+  if (def.contact == ContactLaw::Linear) {
+    positive(def.normal_stiffness, "normal_stiffness");
+    nonNegative(def.tangential_stiffness, "tangential_stiffness");
+  } else {
+    positive(def.youngs_modulus, "youngs_modulus");
+    if (!(def.poisson_ratio > -1.0 && def.poisson_ratio < 0.5)) throw Error(what + ": poisson_ratio must be in (-1, 0.5)");
+  }
+  nonNegative(def.friction, "friction");
+  if (!(def.restitution > 0.0 && def.restitution <= 1.0)) throw Error(what + ": restitution must be in (0, 1]");
+  nonNegative(def.rolling_friction, "rolling_friction");
+  if (!(def.local_damping >= 0.0 && def.local_damping < 1.0)) throw Error(what + ": local_damping must be in [0, 1)");
+  if (!m.materials.empty() && m.materials.front().contact != def.contact)
+    throw Error(what + ": contact law differs from material 0; one scene uses one contact law");
+  m.materials.push_back(def);
+  m.prepared = false;
+  return static_cast<MaterialId>(m.materials.size() - 1);
+}
+
+ShapeId World::addShape(const ClumpShapeDef& def) {
+  auto& m = *impl_;
+  const std::string what = label("shape", static_cast<int>(m.shapes.size()), def.name);
+  if (def.spheres.empty()) throw Error(what + ": spheres is empty");
+  for (size_t i = 0; i < def.spheres.size(); ++i) {
+    const auto& s = def.spheres[i];
+    if (!finite(s.center)) throw Error(what + ": spheres[" + std::to_string(i) + "].center is not finite");
+    if (!(s.radius > 0.0) || !std::isfinite(s.radius))
+      throw Error(what + ": spheres[" + std::to_string(i) + "].radius must be > 0");
+  }
+  ShapeData shape;
+  shape.name = def.name;
+  Mat3 inertia;  // template frame, about the centroid (per density unless absolute)
+  if (def.mass > 0.0) {
+    if (!std::isfinite(def.mass)) throw Error(what + ": mass must be finite");
+    if (!finite(def.inertia) || !finite(def.centroid)) throw Error(what + ": inertia/centroid must be finite");
+    if (def.inertia.isZero(0.0)) throw Error(what + ": mass is given, so inertia must be given too");
+    shape.absolute = true;
+    shape.mass = def.mass;
+    shape.centroid_template = def.centroid;
+    inertia = def.inertia;
+    shape.volume = def.volume > 0.0 ? def.volume : unionMassProperties(def.spheres).volume;
+  } else if (def.volume > 0.0) {
+    if (!finite(def.inertia_per_density) || !finite(def.centroid))
+      throw Error(what + ": inertia_per_density/centroid must be finite");
+    if (def.inertia_per_density.isZero(0.0))
+      throw Error(what + ": volume is given, so inertia_per_density must be given too");
+    shape.volume = def.volume;
+    shape.centroid_template = def.centroid;
+    inertia = def.inertia_per_density;
+  } else {
+    const UnionMass u = unionMassProperties(def.spheres);
+    shape.volume = u.volume;
+    shape.centroid_template = u.centroid;
+    inertia = u.inertia;
+  }
+  if ((inertia - inertia.transpose()).norm() > 1e-9 * inertia.norm()) throw Error(what + ": inertia is not symmetric");
+  inertia = 0.5 * (inertia + inertia.transpose());
+  Eigen::SelfAdjointEigenSolver<Mat3> eig(inertia);
+  Vec3 moments = eig.eigenvalues();  // ascending
+  Mat3 axes = eig.eigenvectors();
+  const double imax = moments.maxCoeff();
+  if (!(imax > 0.0)) throw Error(what + ": inertia has no positive principal moment");
+  if (moments.minCoeff() < -1e-9 * imax) throw Error(what + ": inertia is not positive semi-definite");
+  moments = moments.cwiseMax(0.0);
+  if (moments(2) - moments(0) <= 1e-12 * imax) {
+    axes.setIdentity();  // spherical inertia: any frame is principal, keep the template's
+    moments.setConstant(moments.mean());
+  }
+  if (axes.determinant() < 0.0) axes.col(2) = -axes.col(2);
+  shape.principal_to_template = Quat(axes).normalized();
+  if (shape.absolute)
+    shape.moments = moments;
+  else
+    shape.moments_per_density = moments;
+  shape.first = static_cast<int>(m.shape_body.size());
+  shape.count = static_cast<int>(def.spheres.size());
+  const Mat3 to_body = axes.transpose();
+  for (const auto& s : def.spheres) {
+    const Vec3 b = to_body * (s.center - shape.centroid_template);
+    m.shape_body.push_back(b);
+    m.shape_radius.push_back(s.radius);
+    shape.max_offset = std::max(shape.max_offset, b.norm());
+  }
+  m.shapes.push_back(shape);
+  return static_cast<ShapeId>(m.shapes.size() - 1);
+}
+
+double World::Impl::clumpMassOf(int shape_id, int material_id, Vec3* principal) const {
+  const ShapeData& s = shapes[static_cast<size_t>(shape_id)];
+  if (s.absolute) {
+    *principal = s.moments;
+    return s.mass;
+  }
+  const double rho = materials[static_cast<size_t>(material_id)].density;
+  *principal = rho * s.moments_per_density;
+  return rho * s.volume;
+}
+
+ClumpId World::addClump(const ClumpDef& def) {
+  auto& m = *impl_;
+  const std::string what = "clump " + std::to_string(m.pos.size());
+  if (def.shape < 0 || def.shape >= static_cast<int>(m.shapes.size()))
+    throw Error(what + ": shape " + std::to_string(def.shape) + " does not exist");
+  if (def.material < 0 || def.material >= static_cast<int>(m.materials.size()))
+    throw Error(what + ": material " + std::to_string(def.material) + " does not exist");
+  if (!finite(def.position)) throw Error(what + ": position is not finite");
+  if (!finite(def.velocity)) throw Error(what + ": velocity is not finite");
+  if (!finite(def.angular_velocity)) throw Error(what + ": angular_velocity is not finite");
+  const double qn = def.orientation.norm();
+  if (!(qn > 1e-12) || !std::isfinite(qn)) throw Error(what + ": orientation must be a non-zero quaternion");
+
+  const ShapeData& shape = m.shapes[static_cast<size_t>(def.shape)];
+  Vec3 principal;
+  const double mass = m.clumpMassOf(def.shape, def.material, &principal);
+  const double imax = principal.maxCoeff();
+  Vec3 inv;
+  for (int k = 0; k < 3; ++k) inv(k) = principal(k) > kDegenerateMoment * imax ? 1.0 / principal(k) : 0.0;
+  const Quat q = (def.orientation.normalized() * shape.principal_to_template).normalized();
+  const Mat3 rot = q.toRotationMatrix();
+  Vec3 body_l = principal.cwiseProduct(rot.transpose() * def.angular_velocity);
+  for (int k = 0; k < 3; ++k)
+    if (inv(k) == 0.0) body_l(k) = 0.0;
+
+  m.pos.push_back(def.position);
+  m.vel.push_back(def.velocity);
+  m.ang_mom.push_back(rot * body_l);
+  m.omega.push_back(rot * inv.cwiseProduct(body_l));
+  m.force.push_back(Vec3::Zero());
+  m.torque.push_back(Vec3::Zero());
+  m.orient.push_back(q);
+  m.mass.push_back(mass);
+  m.inv_mass.push_back(1.0 / mass);
+  m.moments.push_back(principal);
+  m.inv_moments.push_back(inv);
+  m.isotropic.push_back(principal(2) - principal(0) <= 1e-12 * imax ? 1 : 0);
+  m.clump_shape.push_back(def.shape);
+  m.clump_material.push_back(def.material);
+  m.clump_first.push_back(static_cast<int>(m.sph_rad.size()));
+  m.ref_pos.push_back(def.position);
+  m.ref_angle.push_back(0.0);
+  const ClumpId id = static_cast<ClumpId>(m.pos.size() - 1);
+  for (int k = 0; k < shape.count; ++k) {
+    const Vec3 off = rot * m.shape_body[static_cast<size_t>(shape.first + k)];
+    m.sph_off.push_back(off);
+    m.sph_pos.push_back(def.position + off);
+    m.sph_rad.push_back(m.shape_radius[static_cast<size_t>(shape.first + k)]);
+    m.sph_clump.push_back(id);
+  }
+  m.prepared = false;
+  return id;
+}
+
+WallId World::addWall(const WallDef& def) {
+  auto& m = *impl_;
+  const std::string what = "wall " + std::to_string(m.walls.size());
+  if (def.material < 0 || def.material >= static_cast<int>(m.materials.size()))
+    throw Error(what + ": material " + std::to_string(def.material) + " does not exist");
+  if (!finite(def.point) || !finite(def.normal) || !finite(def.velocity) || !finite(def.angular_velocity))
+    throw Error(what + ": point, normal, velocity and angular_velocity must be finite");
+  if (!(def.normal.norm() > 1e-12)) throw Error(what + ": normal (or axis) must be non-zero");
+  if (def.type != WallType::Plane && !(def.radius > 0.0 && std::isfinite(def.radius)))
+    throw Error(what + ": radius must be > 0 for a disk or cylinder");
+  if (def.motion == WallMotion::Servo) {
+    if (!(def.servo_gain > 0.0 && def.servo_gain < 1.0)) throw Error(what + ": servo_gain must be in (0, 1)");
+    if (!(def.servo_max_speed > 0.0)) throw Error(what + ": servo_max_speed must be > 0");
+    if (!std::isfinite(def.servo_target_force)) throw Error(what + ": servo_target_force must be finite");
+  }
+  WallState w;
+  w.def = def;
+  w.def.normal = def.normal.normalized();
+  w.point = def.point;
+  w.normal = w.def.normal;
+  w.velocity = def.motion == WallMotion::Velocity ? def.velocity : Vec3::Zero();
+  w.angular_velocity = def.motion == WallMotion::Rotation ? def.angular_velocity : Vec3::Zero();
+  m.walls.push_back(w);
+  m.wall_contacts.push_back(0);
+  m.wall_kn.push_back(0.0);
+  m.prepared = false;
+  return static_cast<WallId>(m.walls.size() - 1);
+}
+
+// Mixes material pairs, picks the skin and the time step, and evaluates the forces at t = 0 so that the
+// first half kick uses them (velocity-Verlet form of the leapfrog).
+void World::Impl::prepare() {
+  const size_t nm = materials.size();
+  pair_params.assign(nm * nm, PairParams{});
+  any_friction = any_rolling = any_damping = any_local_damping = false;
+  any_hertz = !materials.empty() && materials.front().contact == ContactLaw::Hertz;
+  for (size_t a = 0; a < nm; ++a) {
+    const auto& ma = materials[a];
+    any_local_damping |= ma.local_damping > 0.0;
+    for (size_t b = 0; b < nm; ++b) {
+      const auto& mb = materials[b];
+      PairParams p;
+      p.kn = harmonicMean(ma.normal_stiffness, mb.normal_stiffness);
+      p.kt = harmonicMean(ma.tangential_stiffness, mb.tangential_stiffness);
+      const double ga = ma.youngs_modulus / (2.0 * (1.0 + ma.poisson_ratio));
+      const double gb = mb.youngs_modulus / (2.0 * (1.0 + mb.poisson_ratio));
+      p.e_star = 1.0 / ((1.0 - ma.poisson_ratio * ma.poisson_ratio) / ma.youngs_modulus +
+                        (1.0 - mb.poisson_ratio * mb.poisson_ratio) / mb.youngs_modulus);
+      p.g_star = 1.0 / ((2.0 - ma.poisson_ratio) / ga + (2.0 - mb.poisson_ratio) / gb);
+      p.friction = std::min(ma.friction, mb.friction);
+      p.zeta = dampingRatio(std::min(ma.restitution, mb.restitution));
+      p.rolling = std::min(ma.rolling_friction, mb.rolling_friction);
+      if (!any_hertz && p.kt <= 0.0) p.friction = 0.0;
+      any_friction |= p.friction > 0.0;
+      any_rolling |= p.rolling > 0.0;
+      any_damping |= p.zeta > 0.0;
+      pair_params[a * nm + b] = p;
+    }
+  }
+  min_radius = sph_rad.empty() ? 0.0 : *std::min_element(sph_rad.begin(), sph_rad.end());
+  max_radius = sph_rad.empty() ? 0.0 : *std::max_element(sph_rad.begin(), sph_rad.end());
+  skin = def.verlet_skin > 0.0 ? def.verlet_skin : 0.2 * min_radius;
+  resolveTimeStep();
+  time = static_cast<double>(step) * dt;
+  const size_t np = pair_i.size(), nw = wpair_s.size();
+  if (any_friction) {
+    pair_shear.resize(np, Vec3::Zero());
+    wpair_shear.resize(nw, Vec3::Zero());
+  }
+  if (any_rolling) {
+    pair_roll.resize(np, Vec3::Zero());
+    wpair_roll.resize(nw, Vec3::Zero());
+    pair_roll_torque.resize(np, Vec3::Zero());
+    wpair_roll_torque.resize(nw, Vec3::Zero());
+  }
+  if (!ext_force.empty()) {
+    ext_force.resize(pos.size(), Vec3::Zero());
+    ext_torque.resize(pos.size(), Vec3::Zero());
+  }
+  prepared = true;
+  updateSpheres();
+  rebuildNeighbours();
+  // The initial evaluation only provides the forces for the first half kick: it dissipates nothing.
+  const double keep_damping = dissipated_damping, keep_friction = dissipated_friction;
+  std::vector<double> keep_work;
+  for (const auto& w : walls) keep_work.push_back(w.work);
+  StepStats unused;
+  computeContactForces(unused);
+  reduceForces();
+  dissipated_damping = keep_damping;
+  dissipated_friction = keep_friction;
+  for (size_t w = 0; w < walls.size(); ++w) walls[w].work = keep_work[w];
+}
+
+void World::Impl::resolveTimeStep() {
+  if (def.time_step > 0.0) {
+    dt = def.time_step;
+    return;
+  }
+  const double critical = criticalTimeStep();
+  dt = std::isfinite(critical) ? def.time_step_safety * critical : 1e-4;
+}
+
+// The step pipeline. Forces at the start of the step are those of the end of the previous one.
+StepStats World::step() {
+  auto& m = *impl_;
+  if (!m.prepared) m.prepare();
+  StepStats stats;
+  const auto t0 = Clock::now();
+  m.kick(0.5 * m.dt);
+  m.drift();
+  m.updateSpheres();
+  const auto t1 = Clock::now();
+  if (m.needsRebuild()) {
+    m.rebuildNeighbours();
+    stats.rebuilt_neighbours = true;
+  }
+  const auto t2 = Clock::now();
+  m.computeContactForces(stats);
+  const auto t3 = Clock::now();
+  m.reduceForces();
+  m.updateServos();
+  const auto t4 = Clock::now();
+  m.kick(0.5 * m.dt);
+  ++m.step;
+  m.time = static_cast<double>(m.step) * m.dt;
+  m.checkFinite(stats);
+  const auto t5 = Clock::now();
+  m.times.integrate += seconds(t0, t1) + seconds(t4, t5);
+  m.times.broad_phase += seconds(t1, t2);
+  m.times.contacts += seconds(t2, t3);
+  m.times.reduce += seconds(t3, t4);
+  stats.step = m.step;
+  stats.excessive_overlap = stats.max_overlap_ratio > m.def.max_overlap_ratio;
+  m.last_stats = stats;
+  return stats;
+}
+
+double World::timeStep() const {
+  if (!impl_->prepared) {
+    if (impl_->def.time_step > 0.0) return impl_->def.time_step;
+    const double critical = stableTimeStep();
+    return std::isfinite(critical) ? impl_->def.time_step_safety * critical : 1e-4;
+  }
+  return impl_->dt;
+}
+
+double World::stableTimeStep() const { return impl_->criticalTimeStep(); }
+double World::time() const { return impl_->time; }
+std::int64_t World::stepCount() const { return impl_->step; }
+int World::numClumps() const { return impl_->numClumps(); }
+int World::numSpheres() const { return impl_->numSpheres(); }
+int World::numWalls() const { return static_cast<int>(impl_->walls.size()); }
+
+namespace {
+void checkClump(const World::Impl& m, ClumpId id) {
+  if (id < 0 || id >= m.numClumps()) throw Error("clump " + std::to_string(id) + " does not exist");
+}
+void checkSphere(const World::Impl& m, int s) {
+  if (s < 0 || s >= m.numSpheres()) throw Error("sphere " + std::to_string(s) + " does not exist");
+}
+}  // namespace
+
+Vec3 World::position(ClumpId id) const {
+  checkClump(*impl_, id);
+  return impl_->pos[static_cast<size_t>(id)];
+}
+Quat World::orientation(ClumpId id) const {
+  checkClump(*impl_, id);
+  const auto& m = *impl_;
+  const auto& shape = m.shapes[static_cast<size_t>(m.clump_shape[static_cast<size_t>(id)])];
+  return (m.orient[static_cast<size_t>(id)] * shape.principal_to_template.conjugate()).normalized();
+}
+Vec3 World::velocity(ClumpId id) const {
+  checkClump(*impl_, id);
+  return impl_->vel[static_cast<size_t>(id)];
+}
+Vec3 World::angularVelocity(ClumpId id) const {
+  checkClump(*impl_, id);
+  const auto& m = *impl_;
+  const size_t c = static_cast<size_t>(id);
+  const Mat3 rot = m.orient[c].toRotationMatrix();
+  return rot * m.inv_moments[c].cwiseProduct(rot.transpose() * m.ang_mom[c]);
+}
+Vec3 World::angularMomentum(ClumpId id) const {
+  checkClump(*impl_, id);
+  return impl_->ang_mom[static_cast<size_t>(id)];
+}
+double World::mass(ClumpId id) const {
+  checkClump(*impl_, id);
+  return impl_->mass[static_cast<size_t>(id)];
+}
+Vec3 World::principalMoments(ClumpId id) const {
+  checkClump(*impl_, id);
+  return impl_->moments[static_cast<size_t>(id)];
+}
+Vec3 World::force(ClumpId id) const {
+  checkClump(*impl_, id);
+  return impl_->force[static_cast<size_t>(id)];
+}
+Vec3 World::spherePosition(int s) const {
+  checkSphere(*impl_, s);
+  return impl_->sph_pos[static_cast<size_t>(s)];
+}
+double World::sphereRadius(int s) const {
+  checkSphere(*impl_, s);
+  return impl_->sph_rad[static_cast<size_t>(s)];
+}
+ClumpId World::sphereClump(int s) const {
+  checkSphere(*impl_, s);
+  return impl_->sph_clump[static_cast<size_t>(s)];
+}
+
+const WallState& World::wall(WallId id) const {
+  if (id < 0 || id >= numWalls()) throw Error("wall " + std::to_string(id) + " does not exist");
+  return impl_->walls[static_cast<size_t>(id)];
+}
+WallState& World::wall(WallId id) {
+  if (id < 0 || id >= numWalls()) throw Error("wall " + std::to_string(id) + " does not exist");
+  return impl_->walls[static_cast<size_t>(id)];
+}
+
+void World::setExternalLoad(ClumpId id, const Vec3& force, const Vec3& torque) {
+  checkClump(*impl_, id);
+  if (!finite(force) || !finite(torque)) throw Error("clump " + std::to_string(id) + ": external load must be finite");
+  auto& m = *impl_;
+  if (m.ext_force.size() != m.pos.size()) {
+    m.ext_force.resize(m.pos.size(), Vec3::Zero());
+    m.ext_torque.resize(m.pos.size(), Vec3::Zero());
+  }
+  m.ext_force[static_cast<size_t>(id)] = force;
+  m.ext_torque[static_cast<size_t>(id)] = torque;
+  // At t = 0 the first half kick must see the load too: evaluate the initial forces again.
+  if (m.prepared && m.step == 0) m.prepared = false;
+}
+
+void World::setThreads(int threads) {
+  if (threads < 1) throw Error("world: threads must be >= 1");
+  impl_->threads = threads;
+}
+int World::threads() const { return impl_->threads; }
+const StageTimes& World::stageTimes() const { return impl_->times; }
+int World::numNeighbourPairs() const { return static_cast<int>(impl_->pair_i.size()); }
+
+std::size_t World::memoryBytes() const {
+  const auto& m = *impl_;
+  auto bytes = [](const auto& v) { return v.capacity() * sizeof(typename std::decay_t<decltype(v)>::value_type); };
+  std::size_t total = sizeof(Impl);
+  total += bytes(m.materials) + bytes(m.shapes) + bytes(m.shape_body) + bytes(m.shape_radius);
+  total += bytes(m.pos) + bytes(m.vel) + bytes(m.ang_mom) + bytes(m.omega) + bytes(m.force) + bytes(m.torque);
+  total += bytes(m.orient) + bytes(m.mass) + bytes(m.inv_mass) + bytes(m.moments) + bytes(m.inv_moments);
+  total += bytes(m.isotropic) + bytes(m.clump_shape) + bytes(m.clump_material) + bytes(m.clump_first);
+  total += bytes(m.ref_pos) + bytes(m.ref_angle) + bytes(m.ext_force) + bytes(m.ext_torque);
+  total += bytes(m.sph_pos) + bytes(m.sph_off) + bytes(m.sph_rad) + bytes(m.sph_clump);
+  total += bytes(m.walls) + bytes(m.wall_ref) + bytes(m.wall_contacts) + bytes(m.wall_kn) + bytes(m.pair_params);
+  total += bytes(m.pair_i) + bytes(m.pair_j) + bytes(m.owner_start) + bytes(m.pair_shear) + bytes(m.pair_roll);
+  total += bytes(m.pair_active) + bytes(m.pair_force) + bytes(m.pair_roll_torque) + bytes(m.adj_start) +
+           bytes(m.adj);
+  total += bytes(m.wpair_s) + bytes(m.wpair_w) + bytes(m.wall_start) + bytes(m.wpair_shear) +
+           bytes(m.wpair_roll) + bytes(m.wpair_active) + bytes(m.wpair_force) + bytes(m.wpair_roll_torque) +
+           bytes(m.wpair_wall_vel);
+  total += bytes(m.cell_start) + bytes(m.cell_items) + bytes(m.sphere_cell) + bytes(m.block_totals);
+  return total;
+}
+
+}  // namespace clumpkit::dem

@@ -1,0 +1,195 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Private state of dem::World. Structure of arrays: per clump, per member sphere, per neighbour pair.
+#pragma once
+
+#include "clumpkit/dem/world.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+namespace clumpkit::dem {
+
+/// A shape stored once, in its principal frame (origin at the centre of mass, axes along the principal
+/// axes). Body coordinates of its member spheres live in World::Impl::shape_body / shape_radius.
+struct ShapeData {
+  std::string name;
+  int first = 0, count = 0;       ///< range in shape_body / shape_radius
+  double volume = 0.0;            ///< m^3 (union of spheres or given)
+  Vec3 moments_per_density = Vec3::Zero();  ///< principal moments per unit density, m^5
+  bool absolute = false;          ///< mass and moments given, density unused
+  double mass = 0.0;              ///< kg when absolute
+  Vec3 moments = Vec3::Zero();    ///< kg m^2 when absolute
+  Quat principal_to_template = Quat::Identity();
+  Vec3 centroid_template = Vec3::Zero();
+  double max_offset = 0.0;        ///< largest |body centre| of a member sphere
+};
+
+/// Pair parameters for one material combination, mixed once when the scene is set up.
+struct PairParams {
+  double kn = 0.0, kt = 0.0;       ///< linear stiffness, N/m
+  double e_star = 0.0, g_star = 0.0;  ///< Hertz effective moduli, Pa
+  double friction = 0.0;
+  double zeta = 0.0;               ///< damping ratio from the restitution coefficient
+  double rolling = 0.0;            ///< EPSD rolling coefficient
+};
+
+/// Per-pair force record written by the pair kernel and summed per clump in a fixed order.
+struct PairForce {
+  Vec3 force;      ///< on the first sphere (wall pairs: on the sphere)
+  Vec3 moment;     ///< n x force; the torque about a sphere centre is lever * moment
+  double half_overlap;
+};
+
+/// Sum of per-block partial results, combined in block order so totals do not depend on threads.
+struct BlockTotals {
+  double dissipated_damping = 0.0, dissipated_friction = 0.0;
+  int contacts = 0;
+  double max_overlap_ratio = 0.0;
+  int worst_clump = -1;
+};
+
+struct World::Impl {
+  WorldDef def;
+  double dt = 0.0;
+  double time = 0.0;
+  std::int64_t step = 0;
+  int threads = 1;
+
+  std::vector<MaterialDef> materials;
+  std::vector<ShapeData> shapes;
+  std::vector<Vec3> shape_body;      ///< member sphere centres, principal frame
+  std::vector<double> shape_radius;
+
+  // ---- per clump (SoA)
+  std::vector<Vec3> pos, vel, ang_mom, omega, force, torque;
+  std::vector<Quat> orient;          ///< principal frame into world
+  std::vector<double> mass, inv_mass;
+  std::vector<Vec3> moments, inv_moments;  ///< principal; inv = 0 for a dropped (degenerate) axis
+  std::vector<std::uint8_t> isotropic;
+  std::vector<ShapeId> clump_shape;
+  std::vector<MaterialId> clump_material;
+  std::vector<int> clump_first;      ///< first member sphere
+  std::vector<Vec3> ref_pos;         ///< centre at the last neighbour rebuild
+  std::vector<double> ref_angle;     ///< bound on the rotation angle since the last rebuild
+  std::vector<Vec3> ext_force, ext_torque;  ///< empty unless setExternalLoad was used
+
+  // ---- per member sphere (SoA)
+  std::vector<Vec3> sph_pos;         ///< world position, refreshed after the drift
+  std::vector<Vec3> sph_off;         ///< world offset from the clump centre of mass
+  std::vector<double> sph_rad;
+  std::vector<ClumpId> sph_clump;
+  double min_radius = 0.0, max_radius = 0.0;
+
+  // ---- walls
+  std::vector<WallState> walls;
+  std::vector<WallState> wall_ref;   ///< pose at the last neighbour rebuild
+  std::vector<int> wall_contacts;    ///< contacts on each wall at the last step
+  std::vector<double> wall_kn;       ///< mean normal stiffness of the wall contacts (servo gain)
+
+  // ---- contact model
+  std::vector<PairParams> pair_params;  ///< nmat x nmat
+  bool any_friction = false, any_rolling = false, any_damping = false, any_hertz = false;
+  bool any_local_damping = false;
+  double skin = 0.0;
+  bool dirty = true;  ///< neighbour lists must be rebuilt before the next force evaluation
+
+  // ---- sphere-sphere neighbour pairs, canonical order: by owner sphere, then by partner index
+  std::vector<int> pair_i, pair_j;
+  std::vector<int> owner_start;     ///< per sphere, start of its owned pairs (size nspheres + 1)
+  std::vector<Vec3> pair_shear;     ///< tangential spring (friction on)
+  std::vector<Vec3> pair_roll;      ///< rolling spring (rolling on)
+  std::vector<std::uint8_t> pair_active;
+  std::vector<PairForce> pair_force;
+  std::vector<Vec3> pair_roll_torque;
+  std::vector<int> adj_start, adj;  ///< per clump: 2 * pair + side
+
+  // ---- sphere-wall pairs, ordered by sphere then wall
+  std::vector<int> wpair_s, wpair_w;
+  std::vector<int> wall_start;      ///< per sphere (size nspheres + 1)
+  std::vector<Vec3> wpair_shear, wpair_roll;
+  std::vector<std::uint8_t> wpair_active;
+  std::vector<PairForce> wpair_force;
+  std::vector<Vec3> wpair_roll_torque;
+  std::vector<Vec3> wpair_wall_vel;  ///< wall surface velocity at the contact (wall work)
+
+  // ---- cell list scratch
+  double cell_radius = 0.0;         ///< radius the cell size is made for (larger spheres search wider)
+  std::vector<int> cell_start, cell_items;
+  std::vector<int> sphere_cell;
+  std::vector<std::vector<int>> thread_pairs, thread_wpairs;
+  std::vector<int> adj_cursor;
+  std::vector<double> clump_loss;
+
+  // ---- contacts carried over a rebuild (and restored from a checkpoint): active pairs only, canonical
+  std::vector<int> old_i, old_j;
+  std::vector<Vec3> old_shear, old_roll;
+  std::vector<int> old_ws, old_ww;
+  std::vector<Vec3> old_wshear, old_wroll;
+  void saveActiveContacts();
+
+  // ---- book-keeping
+  double dissipated_damping = 0.0, dissipated_friction = 0.0;
+  std::vector<BlockTotals> block_totals;
+  StepStats last_stats;
+  StageTimes times;
+  Vec3 box_lo = Vec3::Zero(), box_hi = Vec3::Zero();  ///< sphere bounds at the last rebuild
+  bool prepared = false;
+
+  // setup (world.cpp)
+  void prepare();
+  void resolveTimeStep();
+  double clumpMassOf(int shape, int material, Vec3* moments) const;
+
+  // stages (integrate.cpp)
+  void kick(double half_dt);
+  void drift();
+  void applyLocalDamping();
+  void updateSpheres();
+  bool needsRebuild() const;
+  void checkFinite(StepStats& stats) const;
+
+  // broad phase (broad_phase.cpp)
+  void rebuildNeighbours();
+
+  // narrow phase and contact forces (narrow_phase.cpp)
+  void computeContactForces(StepStats& stats);
+  void reduceForces();
+
+  // walls (walls.cpp)
+  void moveWalls();
+  void updateServos();
+  double wallMoveBound(int w, const Vec3& lo, const Vec3& hi) const;
+
+  // stability estimate (energy.cpp)
+  double criticalTimeStep() const;
+
+  int numSpheres() const { return static_cast<int>(sph_rad.size()); }
+  int numClumps() const { return static_cast<int>(pos.size()); }
+  const PairParams& params(int ma, int mb) const {
+    return pair_params[static_cast<size_t>(ma) * materials.size() + static_cast<size_t>(mb)];
+  }
+};
+
+inline double harmonicMean(double a, double b) { return (a > 0.0 && b > 0.0) ? 2.0 * a * b / (a + b) : 0.0; }
+
+/// zeta = -ln e / sqrt(pi^2 + ln^2 e): the damping ratio of a linear oscillator with restitution e.
+inline double dampingRatio(double restitution) {
+  if (restitution >= 1.0) return 0.0;
+  const double l = std::log(std::max(restitution, 1e-12));
+  return -l / std::sqrt(3.14159265358979323846 * 3.14159265358979323846 + l * l);
+}
+
+/// Volume, centroid and inertia (per unit density, about the centroid) of a union of spheres, overlaps
+/// counted once. Exact for one sphere or disjoint spheres; otherwise integrated on lines with exact
+/// chord unions (relative error ~1e-4).
+struct UnionMass {
+  double volume = 0.0;
+  Vec3 centroid = Vec3::Zero();
+  Mat3 inertia = Mat3::Zero();
+};
+UnionMass unionMassProperties(const std::vector<SphereDef>& spheres);
+
+}  // namespace clumpkit::dem

@@ -1,0 +1,81 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Gradations and stone sampling: presets, validation messages, and class masses against the gradation.
+#include "commands.hpp"
+#include "mixture.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+
+using namespace clumpkit::app;
+
+TEST(Gradation, PresetsAreValidAndMonotone) {
+  for (const char* name : {"superpave-12.5", "ac-13", "sma-13"}) {
+    const Gradation g = gradationPreset(name);
+    EXPECT_NO_THROW(validateGradation(g)) << name;
+  }
+  const Gradation sp = gradationPreset("superpave-12.5");
+  // Mid-band of the control points and the 0.45-power line in between.
+  EXPECT_DOUBLE_EQ(sp.passing_percent[1], 95.0);
+  EXPECT_DOUBLE_EQ(sp.passing_percent[4], 43.0);
+  EXPECT_NEAR(sp.passing_percent[2], 100.0 * std::pow(9.5 / 19.0, 0.45), 1e-12);
+  EXPECT_LE(sp.passing_percent[2], 90.0);
+}
+
+TEST(Gradation, BadInputNamesTheField) {
+  try {
+    gradationPreset("ac-20");
+    FAIL() << "unknown preset accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/gradation/preset"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("ac-20"), std::string::npos);
+  }
+  Gradation not_monotone{{13.2, 9.5, 4.75}, {100.0, 60.0, 70.0}};
+  try {
+    validateGradation(not_monotone);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/gradation/passing_percent/2"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("not monotone"), std::string::npos);
+  }
+  EXPECT_THROW(validateGradation({{13.2, 9.5}, {100.0, 120.0}}), InputError);
+  EXPECT_THROW(validateGradation({{13.2, 9.5}, {100.0, -1.0}}), InputError);
+  EXPECT_THROW(validateGradation({{9.5, 13.2}, {100.0, 50.0}}), InputError);
+  EXPECT_THROW(validateGradation({{13.2, 9.5}, {100.0}}), InputError);
+}
+
+TEST(Gradation, ClassesAboveCutoffShareTheCoarseMass) {
+  const Gradation g = gradationPreset("ac-13");
+  const auto classes = sizeClasses(g, 2.36);
+  ASSERT_EQ(classes.size(), 4u);  // 16-13.2, 13.2-9.5, 9.5-4.75, 4.75-2.36
+  double sum = 0.0;
+  for (const auto& c : classes) sum += c.mass_fraction;
+  EXPECT_NEAR(sum, 1.0, 1e-12);
+  EXPECT_NEAR(finesFraction(g, 2.36), 0.37, 1e-12);
+  // 9.5-4.75 mm holds (76.5 - 53) / (100 - 37) of the stones.
+  EXPECT_NEAR(classes[2].mass_fraction, 23.5 / 63.0, 1e-12);
+  // A cut-off between sieves interpolates on log size.
+  EXPECT_GT(finesFraction(g, 3.0), 0.37);
+  EXPECT_LT(finesFraction(g, 3.0), 0.53);
+}
+
+TEST(StoneSampling, ClassMassesMatchTheGradationWithinOnePercent) {
+  const auto classes = sizeClasses(gradationPreset("ac-13"), 2.36);
+  const std::vector<LibraryShape> library = {{"a", 0.45}, {"b", 0.30}, {"c", 0.52}};
+  const double total = 1100.0;
+  const auto stones = sampleStones(classes, library, total, 2650.0, 7);
+  std::vector<double> mass(classes.size(), 0.0);
+  for (const auto& s : stones) {
+    mass[static_cast<size_t>(s.size_class)] += s.mass_g;
+    EXPECT_GE(s.size_mm, classes[static_cast<size_t>(s.size_class)].lower_mm);
+    EXPECT_LE(s.size_mm, classes[static_cast<size_t>(s.size_class)].upper_mm);
+  }
+  for (size_t c = 0; c < classes.size(); ++c)
+    EXPECT_NEAR(mass[c] / (classes[c].mass_fraction * total), 1.0, 0.01) << "class " << c;
+  // Same seed, same stones.
+  const auto again = sampleStones(classes, library, total, 2650.0, 7);
+  ASSERT_EQ(again.size(), stones.size());
+  for (size_t i = 0; i < stones.size(); ++i) EXPECT_EQ(again[i].size_mm, stones[i].size_mm);
+  EXPECT_THROW(sampleStones(classes, {}, total, 2650.0, 7), InputError);
+}

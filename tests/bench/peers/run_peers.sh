@@ -1,0 +1,253 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Peer benchmark: the same clump scene in LAMMPS (fix rigid/small), LIGGGHTS (fix multisphere), Yade (clumps)
+# and clumpkit, timed side by side. See tests/bench/peers/README.md.
+#
+#   tests/bench/peers/run_peers.sh [options]
+#     --sizes "1000 4000"     clump counts (default 1000 4000)
+#     --variants "falling bed"
+#     --codes "lammps liggghts yade clumpkit"
+#     --threads "1 2"         1 = serial; 2 = mpirun -np 2 (LAMMPS, LIGGGHTS), -j2 (Yade), --threads 2 (clumpkit)
+#     --steps 20000           default step count; per-code overrides by environment, most specific first:
+#                             STEPS_<code>_<variant>_<N>, STEPS_<code>_<variant>, STEPS_<code>
+#                             (e.g. STEPS_yade_bed=2000); sphere-steps/s stays comparable
+#     --reps 2                repetitions of every timed run
+#     --quick                 smoke test: N = 100, 2,000 steps, 1 repetition
+#     --no-install            do not apt-get missing packages
+# Output: one table on stdout; every run in $OUT/results.csv (default build/bench/peers/), run folders under
+# $OUT/runs/, generated scenes under $OUT/scenes/, dense beds cached as $OUT/beds/bed_N<N>.json.
+set -euo pipefail
+
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+ROOT=$(cd "$HERE/../../.." && pwd)
+OUT=${OUT:-$ROOT/build/bench/peers}
+CLUMPKIT=${CLUMPKIT:-$ROOT/build/bin/clumpkit}
+MAKE="python3 $HERE/make_scene.py"
+SEED=${SEED:-20261213}
+
+SIZES="1000 4000"
+VARIANTS="falling bed"
+CODES="lammps liggghts yade clumpkit"
+THREADS="1 2"
+STEPS=20000
+REPS=2
+INSTALL=1
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --sizes) SIZES=$2; shift 2 ;;
+    --variants) VARIANTS=$2; shift 2 ;;
+    --codes) CODES=$2; shift 2 ;;
+    --threads) THREADS=$2; shift 2 ;;
+    --steps) STEPS=$2; shift 2 ;;
+    --reps) REPS=$2; shift 2 ;;
+    --quick) SIZES=100; STEPS=2000; REPS=1; shift ;;
+    --no-install) INSTALL=0; shift ;;
+    -h | --help) sed -n '3,22p' "$0"; exit 0 ;;
+    *) echo "run_peers.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+
+# ---------------------------------------------------------------------------------------------- install
+need=()
+command -v lmp > /dev/null || need+=(lammps)
+command -v liggghts > /dev/null || need+=(liggghts)
+command -v yade > /dev/null || need+=(yade)
+[ -x /usr/bin/time ] || need+=(time)
+command -v mpirun > /dev/null || need+=(openmpi-bin)
+if [ ${#need[@]} -gt 0 ]; then
+  if [ "$INSTALL" = 1 ]; then
+    echo "installing ${need[*]} (apt-get)" >&2
+    SUDO=""
+    [ "$(id -u)" = 0 ] || SUDO=sudo
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need[@]}" > /dev/null
+  else
+    echo "run_peers.sh: missing ${need[*]} and --no-install given" >&2
+    exit 2
+  fi
+fi
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_vader_single_copy_mechanism=none
+
+version() {
+  case "$1" in
+    lammps) echo "lammps $(dpkg-query -W -f='${Version}' lammps 2> /dev/null)" ;;
+    liggghts) echo "liggghts $(dpkg-query -W -f='${Version}' liggghts 2> /dev/null)" ;;
+    yade) echo "yade $(dpkg-query -W -f='${Version}' yade 2> /dev/null)" ;;
+    clumpkit) echo "clumpkit $(git -C "$ROOT" rev-parse --short HEAD 2> /dev/null || echo unknown)" ;;
+  esac
+}
+convention() {
+  case "$1" in
+    lammps) echo "sum of spheres (rigid/small)" ;;
+    liggghts) echo "union (given to particletemplate)" ;;
+    yade) echo "sum of spheres (Yade default)" ;;
+    clumpkit) echo "union (given inline)" ;;
+  esac
+}
+
+clumpkit_ready() {
+  [ -x "$CLUMPKIT" ] && "$CLUMPKIT" run --help > /dev/null 2>&1
+}
+
+steps_for() { # code variant n
+  local v
+  for v in "STEPS_$1_$2_$3" "STEPS_$1_$2" "STEPS_$1"; do
+    if [ -n "${!v:-}" ]; then
+      echo "${!v}"
+      return
+    fi
+  done
+  echo "$STEPS"
+}
+
+mkdir -p "$OUT/scenes" "$OUT/beds" "$OUT/runs"
+CSV=$OUT/results.csv
+if [ ! -f "$CSV" ]; then
+  echo "date,code,version,variant,clumps,spheres,threads,parallel,steps,rep,loop_s,wall_s,sphere_steps_per_s,peak_rss_mb,contacts_sphere_sphere,contacts_sphere_wall,mass_convention,status" > "$CSV"
+fi
+SUMMARY=$(mktemp)
+trap 'rm -f "$SUMMARY"' EXIT
+
+# ---------------------------------------------------------------------------------------------- scenes
+state_file() { # variant n -> path of the state JSON (builds it, and the dense bed, if needed)
+  local variant=$1 n=$2
+  local falling=$OUT/scenes/falling_N$n.json
+  [ -f "$falling" ] || $MAKE state --n "$n" --seed "$SEED" -o "$falling" >&2
+  if [ "$variant" = falling ]; then
+    echo "$falling"
+    return
+  fi
+  local bed=$OUT/beds/bed_N$n.json
+  if [ ! -f "$bed" ]; then
+    local dir=$OUT/scenes/settle_N$n
+    rm -rf "$dir"
+    $MAKE write --state "$falling" --settle -o "$dir" >&2
+    echo "settling the dense bed for N=$n in LAMMPS (damped, mpirun -np 2) ..." >&2
+    (cd "$dir/lammps" && mpirun -np 2 lmp -in in.lmp -log log.lammps > out.txt 2>&1) ||
+      { echo "run_peers.sh: settling run failed, see $dir/lammps/out.txt" >&2; exit 1; }
+    $MAKE bed --state "$falling" --lammps-dump "$dir/lammps/final.dump" -o "$bed" >&2
+  fi
+  echo "$bed"
+}
+
+scene_dir() { # state steps -> folder with every code's input
+  local state=$1 steps=$2
+  local dir=$OUT/scenes/$(basename "$state" .json)_S$steps
+  if [ ! -f "$dir/.done" ] || [ "$state" -nt "$dir/.done" ]; then
+    rm -rf "$dir"
+    $MAKE write --state "$state" --steps "$steps" -o "$dir" >&2
+    touch "$dir/.done"
+  fi
+  echo "$dir"
+}
+
+# ---------------------------------------------------------------------------------------------- one run
+run_one() { # code variant n threads rep
+  local code=$1 variant=$2 n=$3 threads=$4 rep=$5
+  local steps state sdir rdir status=ok loop="" wall rss ss="" sw="" parallel cmd
+  steps=$(steps_for "$code" "$variant" "$n")
+  state=$(state_file "$variant" "$n")
+  sdir=$(scene_dir "$state" "$steps")
+  rdir=$OUT/runs/${variant}_N$n/${code}_t${threads}_r$rep
+  rm -rf "$rdir"
+  mkdir -p "$rdir"
+  for f in "$sdir/$code"/*; do ln -s "$f" "$rdir/"; done
+  local spheres
+  spheres=$(grep -c . "$sdir/yade/spheres.txt")
+  local timev=(/usr/bin/time -v -o)
+  case "$code" in
+    lammps | liggghts)
+      local exe=lmp input=in.lmp
+      [ "$code" = liggghts ] && exe=liggghts input=in.liggghts
+      if [ "$threads" = 1 ]; then
+        parallel=serial
+        cmd=("${timev[@]}" time.0.txt "$exe" -in "$input" -log log.txt)
+      else
+        parallel="mpirun -np $threads"
+        cmd=(mpirun -np "$threads" sh -c "/usr/bin/time -v -o time.\$OMPI_COMM_WORLD_RANK.txt $exe -in $input -log log.txt")
+      fi
+      ;;
+    yade)
+      parallel="-j$threads (OpenMP)"
+      cmd=("${timev[@]}" time.0.txt yade -j"$threads" -n -x scene.py)
+      ;;
+    clumpkit)
+      parallel="--threads $threads"
+      if ! clumpkit_ready; then
+        echo "clumpkit: not built ($CLUMPKIT run unavailable)"
+        echo "$(date -Is),clumpkit,,$variant,$n,$spheres,$threads,$parallel,$steps,$rep,,,,,,,$(convention clumpkit),not built" >> "$CSV"
+        echo "$variant $n clumpkit $threads $steps - - - - - not-built" >> "$SUMMARY"
+        return
+      fi
+      cmd=("${timev[@]}" time.0.txt "$CLUMPKIT" run scene.json -o out --threads "$threads")
+      ;;
+  esac
+  local t0 t1
+  t0=$(date +%s.%N)
+  (cd "$rdir" && "${cmd[@]}" > out.txt 2>&1) || status=failed
+  t1=$(date +%s.%N)
+  wall=$(python3 -c "print(f'{$t1 - $t0:.3f}')")
+  case "$code" in
+    lammps | liggghts) loop=$(grep -h 'Loop time of' "$rdir/out.txt" | tail -1 | awk '{print $4}') ;;
+    yade) loop=$(grep -h YADE_LOOP_TIME "$rdir/out.txt" | awk '{print $2}') ;;
+    clumpkit) loop=$wall ;; # clumpkit's own figure includes setup and output
+  esac
+  [ -n "$loop" ] || status=failed
+  rss=$(cat "$rdir"/time.*.txt 2> /dev/null | awk -F': ' '/Maximum resident set size/ {s += $2} END {printf "%.1f", s / 1024}')
+  if [ "$status" = ok ]; then
+    local counted
+    case "$code" in
+      lammps) counted=$($MAKE count --state "$state" --code lammps --final "$rdir/final.dump") ;;
+      liggghts)
+        $MAKE ligmap --state "$state" --dump "$rdir/inserted.dump" -o "$rdir/map.txt" > /dev/null
+        counted=$($MAKE count --state "$state" --code liggghts --final "$rdir/final.dump" --map "$rdir/map.txt")
+        ;;
+      yade) counted=$($MAKE count --state "$state" --code yade --final "$rdir/final.txt") ;;
+      clumpkit) counted=$($MAKE count --state "$state" --code clumpkit --final "$rdir/out/trajectory.csv") ;;
+    esac || counted=""
+    read -r ss sw <<< "$counted" || true
+  fi
+  local rate=""
+  [ -n "$loop" ] && rate=$(python3 -c "print(f'{$spheres * $steps / $loop:.4g}')")
+  echo "$(date -Is),$code,$(version "$code"),$variant,$n,$spheres,$threads,$parallel,$steps,$rep,$loop,$wall,$rate,$rss,$ss,$sw,$(convention "$code"),$status" >> "$CSV"
+  echo "$variant $n $code $threads $steps ${loop:--} ${rate:--} ${rss:--} ${ss:--} ${sw:--} $status" >> "$SUMMARY"
+  printf '%-8s N=%-5s %-9s t=%s steps=%-6s loop %8ss  %9s sphere-steps/s  %7s MB  contacts %s+%s  %s\n' \
+    "$variant" "$n" "$code" "$threads" "$steps" "${loop:--}" "${rate:--}" "${rss:--}" "${ss:--}" "${sw:--}" "$status" >&2
+}
+
+# ---------------------------------------------------------------------------------------------- main
+echo "peer benchmark $(date -Is) on $(nproc) cores; load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+for variant in $VARIANTS; do
+  for n in $SIZES; do
+    state_file "$variant" "$n" > /dev/null
+    for rep in $(seq 1 "$REPS"); do
+      for threads in $THREADS; do
+        for code in $CODES; do
+          run_one "$code" "$variant" "$n" "$threads" "$rep"
+        done
+      done
+    done
+  done
+done
+
+echo
+echo "Peer benchmark, $(date -Is), $(nproc) cores, seed $SEED; best of $REPS repetition(s); M = 1e6 sphere-steps/s"
+python3 - "$SUMMARY" << 'EOF'
+import sys
+rows = {}
+for line in open(sys.argv[1]):
+    v, n, code, t, steps, loop, rate, rss, ss, sw, status = line.split()
+    key = (v, int(n), code, int(t))
+    best = rows.get(key)
+    if best is None or (rate != "-" and (best[2] == "-" or float(rate) > float(best[2]))):
+        rows[key] = (steps, loop, rate, rss, ss, sw, status)
+conv = {"lammps": "sum", "liggghts": "union", "yade": "sum", "clumpkit": "union"}
+print(f"{'variant':8} {'N':>5} {'code':9} {'thr':>3} {'steps':>6} {'loop s':>8} {'M sph-st/s':>10} "
+      f"{'peak MB':>8} {'ss+sw contacts':>15} {'mass':6} status")
+for key in sorted(rows, key=lambda k: (k[0] != "falling", k[1], k[2], k[3])):
+    steps, loop, rate, rss, ss, sw, status = rows[key]
+    r = f"{float(rate) / 1e6:.2f}" if rate != "-" else "-"
+    print(f"{key[0]:8} {key[1]:>5} {key[2]:9} {key[3]:>3} {steps:>6} {loop:>8} {r:>10} {rss:>8} "
+          f"{ss + '+' + sw:>15} {conv[key[2]]:6} {status}")
+EOF
+echo "results appended to $CSV"
