@@ -323,7 +323,7 @@ std::string csvNumber(double v) {
 std::string defaultShapeLibrary() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  for (const fs::path candidate : {exe.parent_path() / "../share/clumpkit/stones", exe.parent_path() / "../../data/stones",
+  for (const fs::path& candidate : {exe.parent_path() / "../share/clumpkit/stones", exe.parent_path() / "../../data/stones",
                                    fs::path(CLUMPKIT_DATA_DIR) / "stones"}) {
     if (fs::is_directory(candidate)) return fs::weakly_canonical(candidate).string();
   }

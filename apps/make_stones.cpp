@@ -87,9 +87,7 @@ void run(const MakeStonesArgs& a) {
     o.subdivisions = a.subdivisions;
     o.roughness = a.roughness;
     o.units = a.units;
-    const cc::Mesh mesh = cc::makeStone(o);
-    const cc::MassProperties mp = cc::computeMassProperties(mesh);
-    const cc::ShapeDescriptors sd = cc::computeShapeDescriptors(mesh, mp);
+    const cc::Mesh exact = cc::makeStone(o);
 
     std::vector<std::string> exts;
     if (a.every_format)
@@ -100,6 +98,11 @@ void run(const MakeStonesArgs& a) {
     std::snprintf(stem, sizeof stem, "stone_%02d_%s", i + 1, cc::stoneKindName(o.kind));
     for (const auto& ext : exts) {
       const std::string name = std::string(stem) + "." + ext;
+      // Binary STL stores float32: round first, so the reported volume is exactly that of the file.
+      cc::Mesh mesh = exact;
+      if (ext == "stl") mesh.V = exact.V.cast<float>().cast<double>();
+      const cc::MassProperties mp = cc::computeMassProperties(mesh);
+      const cc::ShapeDescriptors sd = cc::computeShapeDescriptors(mesh, mp);
       cc::writeMesh(mesh, (fs::path(a.out_dir) / name).string());
       manifest += name + "," + cc::stoneKindName(o.kind) + "," + std::to_string(o.seed) + "," + g17(o.size) + "," +
                   a.units + "," + std::to_string(mesh.V.rows()) + "," + std::to_string(mesh.F.rows()) + "," +

@@ -358,8 +358,11 @@ std::string spaced(const Sphere& s) {
 std::string commentBlock(const ClumpTemplate& clump, const std::string& prefix) {
   const MassProperties& mp = clump.mass;
   const Eigen::Matrix3d& I = mp.inertia;
+  std::string source = clump.source_file;
+  for (char& c : source)
+    if (c == '\n' || c == '\r') c = ' ';  // a comment must stay on one line
   std::string out;
-  out += prefix + "clumpkit clump template from " + clump.source_file + " (units: " +
+  out += prefix + "clumpkit clump template from " + source + " (units: " +
          (clump.units.empty() ? "as in the file" : clump.units) + ", method " + clump.method + ")\n";
   out += prefix + "spheres: " + std::to_string(clump.spheres.size()) + "; coordinates in the mesh frame\n";
   out += prefix + "mesh volume: " + num(mp.volume) + "\n";

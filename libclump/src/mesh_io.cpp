@@ -6,6 +6,8 @@
 
 #include "atomic_file.hpp"
 
+#include <Eigen/Geometry>
+
 #include <assimp/cimport.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -344,12 +346,9 @@ Soup readPly(const std::string& path, const std::string& data) {
     if (!plyTypeIsInteger(face_element->properties[index_property].type))
       throw Error(path + ": PLY vertex_indices are not integers");
   }
-  // Guards against absurd counts before reserving memory.
-  const std::uint64_t max_reasonable = data.size();
-  if (vertex_element->count > max_reasonable || (face_element && face_element->count > max_reasonable))
-    throw Error(path + ": PLY header counts more elements than the file has bytes (truncated or corrupt)");
-  soup.points.reserve(vertex_element->count);
-  if (face_element) soup.triangles.reserve(face_element->count * 2);
+  // Counts come from the file: reserve no more than its size could hold (reading reports truncation).
+  soup.points.reserve(size_t(std::min<std::uint64_t>(vertex_element->count, data.size())));
+  if (face_element) soup.triangles.reserve(size_t(std::min<std::uint64_t>(face_element->count, data.size())));
 
   std::vector<double> values;
   std::vector<std::int64_t> corners;
@@ -597,7 +596,7 @@ Soup readAsciiStl(const std::string& path, const std::string& data) {
       std::array<double, 3> p{};
       for (int k = 0; k < 3; ++k)
         if (!parseDouble(words[k + 1], p[k])) fail("cannot read coordinate '" + std::string(words[k + 1]) + "'");
-      // STL stores float32; the decimal text may carry more digits, which are kept.
+      // Binary STL is float32, but decimal text may carry more digits (ours does): all are kept.
       loop.push_back(std::int64_t(soup.points.size()));
       soup.points.push_back(p);
     } else if (key == "endloop") {
@@ -760,7 +759,7 @@ std::string stlText(const Mesh& mesh, bool ascii) {
       out += "\n outer loop\n";
       for (int c = 0; c < 3; ++c) {
         out += "  vertex";
-        for (int k = 0; k < 3; ++k) out += ' ', appendNumber(out, float(mesh.V(mesh.F(f, c), k)));
+        for (int k = 0; k < 3; ++k) out += ' ', appendNumber(out, mesh.V(mesh.F(f, c), k));
         out += '\n';
       }
       out += " endloop\nendfacet\n";

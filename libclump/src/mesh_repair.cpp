@@ -365,7 +365,6 @@ Mesh safeRepair(const Mesh& input, const RepairOptions& options, const Refusal& 
                 std::vector<std::string>& repairs) {
   Eigen::MatrixX3d V = input.V;
   Faces faces = facesOf(input);
-  const double diagonal = boundingDiagonal(V);
 
   // 1. Faces that repeat a vertex (typically slivers whose corners were welded).
   {
@@ -488,27 +487,36 @@ Mesh safeRepair(const Mesh& input, const RepairOptions& options, const Refusal& 
         for (const auto g : CGAL::halfedges_around_face(h, sm)) seen[g.idx()] = 1;
       }
     }
+    double surface_area = 0.0;
+    for (const auto f : sm.faces()) {
+      const auto h = sm.halfedge(f);
+      surface_area += std::sqrt(CGAL::squared_area(sm.point(sm.source(h)), sm.point(sm.target(h)),
+                                                   sm.point(sm.target(sm.next(h)))));
+    }
     for (const auto h : cycles) {
-      double perimeter = 0.0;
       size_t edges = 0;
-      for (const auto g : CGAL::halfedges_around_face(h, sm)) {
-        perimeter += std::sqrt(CGAL::squared_distance(sm.point(sm.source(g)), sm.point(sm.target(g))));
-        ++edges;
-      }
-      const double fraction = diagonal > 0 ? perimeter / diagonal : 1.0;
-      if (fraction > options.max_hole_fraction)
-        refuse("open mesh: a hole with " + plural(edges, "border edge") + " and perimeter " + format(perimeter) +
-                   " (" + format(100 * fraction) + "% of the bounding-box diagonal, limit " +
-                   format(100 * options.max_hole_fraction) + "%)",
-               true);
+      for ([[maybe_unused]] const auto g : CGAL::halfedges_around_face(h, sm)) ++edges;
       std::vector<detail::SurfaceMesh::Face_index> patch;
       std::vector<detail::SurfaceMesh::Vertex_index> added;
       PMP::triangulate_and_refine_hole(sm, h, std::back_inserter(patch), std::back_inserter(added));
       if (patch.empty()) refuse("a hole with " + plural(edges, "border edge") + " could not be triangulated", true);
-      repairs.push_back("filled a hole of " + plural(edges, "border edge") + " (perimeter " + format(perimeter) +
-                        ", " + format(100 * fraction) + "% of the bounding-box diagonal) with " +
-                        plural(patch.size(), "face") +
-                        (added.empty() ? std::string() : " and " + plural(added.size(), "new vertex", "new vertices")));
+      std::sort(patch.begin(), patch.end());
+      patch.erase(std::unique(patch.begin(), patch.end()), patch.end());
+      double patch_area = 0.0;
+      for (const auto f : patch) {
+        const auto g = sm.halfedge(f);
+        patch_area += std::sqrt(CGAL::squared_area(sm.point(sm.source(g)), sm.point(sm.target(g)),
+                                                   sm.point(sm.target(sm.next(g)))));
+      }
+      const double fraction = surface_area > 0 ? patch_area / surface_area : 1.0;
+      if (!(fraction <= options.max_hole_fraction))
+        refuse("open mesh: a hole with " + plural(edges, "border edge") + " would need a patch of " +
+                   format(100 * fraction) + "% of the surface area to close (limit " +
+                   format(100 * options.max_hole_fraction) + "%)",
+               true);
+      repairs.push_back("filled a hole of " + plural(edges, "border edge") + " with " + plural(patch.size(), "face") +
+                        (added.empty() ? std::string() : " and " + plural(added.size(), "new vertex", "new vertices")) +
+                        " (" + format(100 * fraction) + "% of the surface area)");
     }
     const Mesh repaired = detail::fromSurfaceMesh(sm, origin, &current, input.units);
     V = repaired.V;

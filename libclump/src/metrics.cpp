@@ -20,6 +20,7 @@ namespace clumpkit::clump {
 
 namespace {
 
+using detail::LocalMesh;
 using detail::Rng;
 
 struct Interval {
@@ -61,6 +62,14 @@ std::vector<std::vector<int>> spheresPerRow(const Spheres& spheres, double x0, d
     for (int i = i0; i <= i1; ++i) rows[static_cast<size_t>(i)].push_back(static_cast<int>(s));
   }
   return rows;
+}
+
+// A uniformly random rotation from three uniforms (Shoemake's unit quaternion).
+Eigen::Matrix3d randomRotation(Rng& rng) {
+  const double u1 = rng.uniform(), u2 = 2 * M_PI * rng.uniform(), u3 = 2 * M_PI * rng.uniform();
+  const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
+  const Eigen::Quaterniond q(a * std::sin(u2), a * std::cos(u2), b * std::sin(u3), b * std::cos(u3));
+  return q.normalized().toRotationMatrix();
 }
 
 bool exposed(const Eigen::Vector3d& q, const Spheres& spheres, int skip_a, int skip_b) {
@@ -226,9 +235,19 @@ Metrics measureLocal(const LocalMesh& local, const SignedDistance& sdf, const Ma
   }
   Rng rng(options.seed);
 
-  // Volumes: IoU on z-lines over the bounding box of mesh and spheres, offset by a seeded fraction.
-  Eigen::Vector3d low = local.low, high = local.high;
-  for (const Sphere& s : spheres) {
+  // Volumes: IoU on z-lines over the bounding box of mesh and spheres, in a seeded random rotation of the
+  // frame with a seeded offset, so that no face or grid of the input lines up with the lines (an aligned
+  // box would otherwise bias the footprint by up to half a line spacing per side).
+  const Eigen::Matrix3d rotation = randomRotation(rng);
+  LocalMesh turned;
+  turned.V = local.V * rotation.transpose();
+  turned.F = local.F;
+  turned.low = turned.V.colwise().minCoeff().transpose();
+  turned.high = turned.V.colwise().maxCoeff().transpose();
+  Spheres turned_spheres = spheres;
+  for (Sphere& s : turned_spheres) s.center = rotation * s.center;
+  Eigen::Vector3d low = turned.low, high = turned.high;
+  for (const Sphere& s : turned_spheres) {
     low = low.cwiseMin(s.center - Eigen::Vector3d::Constant(s.radius));
     high = high.cwiseMax(s.center + Eigen::Vector3d::Constant(s.radius));
   }
@@ -236,15 +255,15 @@ Metrics measureLocal(const LocalMesh& local, const SignedDistance& sdf, const Ma
   const double x0 = low.x() + rng.uniform() * h, y0 = low.y() + rng.uniform() * h;
   const int nx = static_cast<int>(std::floor((high.x() - x0) / h)) + 1;
   const int ny = static_cast<int>(std::floor((high.y() - y0) / h)) + 1;
-  const detail::ZLines lines = detail::rasterizeZ(local, x0, y0, h, nx, ny);
-  const auto rows = spheresPerRow(spheres, x0, h, nx);
+  const detail::ZLines lines = detail::rasterizeZ(turned, x0, y0, h, nx, ny);
+  const auto rows = spheresPerRow(turned_spheres, x0, h, nx);
   std::vector<std::array<double, 3>> per_row(static_cast<size_t>(nx));  // mesh, union, intersection
 #pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
   for (int i = 0; i < nx; ++i) {
     std::array<double, 3> acc{};
     std::vector<Interval> chords;
     for (int j = 0; j < ny; ++j) {
-      unionChords(spheres, rows[static_cast<size_t>(i)], x0 + i * h, y0 + j * h, &chords);
+      unionChords(turned_spheres, rows[static_cast<size_t>(i)], x0 + i * h, y0 + j * h, &chords);
       const std::vector<double>& in = lines.at(i, j);
       for (size_t k = 0; k + 1 < in.size(); k += 2) acc[0] += in[k + 1] - in[k];
       for (const Interval& c : chords) {

@@ -107,7 +107,12 @@ JacobiElliptic jacobi(double u, double m) {
   }
   r.sn = std::sin(phi);
   r.cn = std::cos(phi);
-  r.dn = n == 0 ? 1.0 : r.cn / std::cos(previous - phi);
+  // A&S 16.4.4 loses accuracy where cn and cos(phi_1 - phi_0) both vanish; there the identity
+  // dn^2 = k'^2 + m cn^2 is the accurate form.
+  const double denominator = std::cos(previous - phi);
+  r.dn = n == 0 ? 1.0
+                : (std::abs(denominator) > 0.25 ? r.cn / denominator
+                                                : std::sqrt((1.0 - m) + m * r.cn * r.cn));
   return r;
 }
 

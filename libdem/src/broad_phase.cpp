@@ -120,13 +120,7 @@ void World::Impl::rebuildNeighbours() {
   const int nthreads = std::max(1, threads);
   thread_pairs.resize(static_cast<size_t>(nthreads));
   thread_wpairs.resize(static_cast<size_t>(nthreads));
-  int used_threads = 1;
-#pragma omp parallel num_threads(nthreads) if (nthreads > 1)
-  {
-    const int t = omp_get_thread_num();
-    const int nt = omp_get_num_threads();
-#pragma omp single
-    used_threads = nt;
+  auto scan = [&](int t, int nt) {
     auto& out = thread_pairs[static_cast<size_t>(t)];
     auto& wout = thread_wpairs[static_cast<size_t>(t)];
     out.clear();
@@ -166,6 +160,17 @@ void World::Impl::rebuildNeighbours() {
         }
       }
       wall_start[static_cast<size_t>(i) + 1] = nwall;
+    }
+  };
+  int used_threads = 1;
+  if (nthreads <= 1) {
+    scan(0, 1);
+  } else {
+#pragma omp parallel num_threads(nthreads)
+    {
+#pragma omp single
+      used_threads = omp_get_num_threads();
+      scan(omp_get_thread_num(), omp_get_num_threads());
     }
   }
   for (int s = 0; s < ns; ++s) {
@@ -212,8 +217,7 @@ void World::Impl::rebuildNeighbours() {
   }
   const int nold = static_cast<int>(old_i.size());
   const int nwold = static_cast<int>(old_ws.size());
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
-  for (int s = 0; s < ns; ++s) {
+  parallelFor(ns, threads, [&](int s) {
     if (owner_start[s] < owner_start[s + 1] && nold > 0) {
       int k = static_cast<int>(std::lower_bound(old_i.begin(), old_i.end(), s) - old_i.begin());
       for (int p = owner_start[s]; p < owner_start[s + 1] && k < nold && old_i[k] == s; ++p) {
@@ -238,7 +242,7 @@ void World::Impl::rebuildNeighbours() {
         }
       }
     }
-  }
+  });
   // Pairs carried over as active but not evaluated yet hold no force.
   for (int p = 0; p < np; ++p)
     if (pair_active[p]) pair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero(), 0.0};

@@ -23,6 +23,8 @@ struct LinearLaw {
   }
   /// Elastic energy of the normal spring at this overlap.
   static double normalEnergy(double kn, double overlap) { return 0.5 * kn * overlap * overlap; }
+  /// Energy of a tangential spring dropped when the contact opens.
+  static double releasedShear(const PairParams& p, const Vec3& shear) { return 0.5 * p.kt * shear.squaredNorm(); }
 };
 
 /// Hertz-Mindlin (no-slip Mindlin tangential stiffness), LIGGGHTS form:
@@ -40,6 +42,8 @@ struct HertzLaw {
     return 2.0 * 0.9128709291752769 * p.zeta * std::sqrt(kt * meff);
   }
   static double normalEnergy(double kn, double overlap) { return 0.4 * kn * overlap * overlap; }
+  /// k_t vanishes with the overlap, so an opening contact holds no tangential energy.
+  static double releasedShear(const PairParams&, const Vec3&) { return 0.0; }
 };
 
 }  // namespace clumpkit::dem

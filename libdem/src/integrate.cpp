@@ -58,9 +58,7 @@ inline double rotateWorld(Quat& q, const Vec3& omega, double dt) {
 }  // namespace
 
 void World::Impl::kick(double h) {
-  const int n = numClumps();
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
-  for (int c = 0; c < n; ++c) {
+  parallelFor(numClumps(), threads, [&](int c) {
     vel[c] += (h * inv_mass[c]) * force[c];
     Vec3 l = ang_mom[c] + h * torque[c];
     const Vec3& inv = inv_moments[c];
@@ -72,14 +70,12 @@ void World::Impl::kick(double h) {
       l = rot * lb;
     }
     ang_mom[c] = l;
-  }
+  });
 }
 
 void World::Impl::drift() {
-  const int n = numClumps();
   const double h = dt;
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
-  for (int c = 0; c < n; ++c) {
+  parallelFor(numClumps(), threads, [&](int c) {
     pos[c] += h * vel[c];
     Quat q = orient[c];
     const Vec3& inv = inv_moments[c];
@@ -117,14 +113,12 @@ void World::Impl::drift() {
     }
     orient[c] = q.normalized();
     ref_angle[c] += angle;
-  }
+  });
   moveWalls();
 }
 
 void World::Impl::updateSpheres() {
-  const int n = numClumps();
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
-  for (int c = 0; c < n; ++c) {
+  parallelFor(numClumps(), threads, [&](int c) {
     const Mat3 rot = orient[c].toRotationMatrix();
     omega[c] = rot * inv_moments[c].cwiseProduct(rot.transpose() * ang_mom[c]);
     const ShapeData& shape = shapes[static_cast<size_t>(clump_shape[c])];
@@ -135,21 +129,18 @@ void World::Impl::updateSpheres() {
       sph_off[first + k] = off;
       sph_pos[first + k] = x + off;
     }
-  }
+  });
 }
 
 bool World::Impl::needsRebuild() const {
   if (dirty) return true;
   const double limit = 0.5 * skin;
   const int n = numClumps();
-  int moved = 0;
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1) reduction(max : moved)
   for (int c = 0; c < n; ++c) {
     const double bound = (pos[c] - ref_pos[c]).norm() +
                          ref_angle[c] * shapes[static_cast<size_t>(clump_shape[c])].max_offset;
-    if (!(bound <= limit)) moved = 1;  // also catches NaN
+    if (!(bound <= limit)) return true;  // also catches NaN
   }
-  if (moved) return true;
   const Vec3 margin = Vec3::Constant(max_radius + skin);
   for (int w = 0; w < static_cast<int>(walls.size()); ++w)
     if (!(wallMoveBound(w, box_lo - margin, box_hi + margin) <= limit)) return true;
@@ -159,10 +150,12 @@ bool World::Impl::needsRebuild() const {
 void World::Impl::checkFinite(StepStats& stats) const {
   const int n = numClumps();
   int bad = n;
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1) reduction(min : bad)
   for (int c = 0; c < n; ++c) {
     const double sum = pos[c].sum() + vel[c].sum() + ang_mom[c].sum() + orient[c].coeffs().sum();
-    if (!std::isfinite(sum) && c < bad) bad = c;
+    if (!std::isfinite(sum)) {
+      bad = c;
+      break;
+    }
   }
   if (bad < n) {
     stats.non_finite = true;

@@ -66,9 +66,10 @@ inline Contact resolve(const PairParams& pp, double overlap, const Vec3& n, cons
     const double fmax = pp.friction * fn_pos;
     const double ft2 = ft.squaredNorm();
     if (ft2 > fmax * fmax) {
+      // Slip: the spring is cut back to carry mu F_n; the energy it releases is dissipated by friction.
       ft *= fmax / std::sqrt(ft2);
       const Vec3 xi_slip = kt > 0.0 ? Vec3(-ft / kt) : Vec3::Zero();
-      tot.dissipated_friction += fmax * (xi - xi_slip).norm();
+      tot.dissipated_friction += 0.5 * kt * (xi.squaredNorm() - xi_slip.squaredNorm());
       xi = xi_slip;
     } else if constexpr (kDamping) {
       tot.dissipated_damping += ct * vt.squaredNorm() * dt;
@@ -92,7 +93,7 @@ inline Contact resolve(const PairParams& pp, double overlap, const Vec3& n, cons
     const double m2 = m.squaredNorm();
     if (m2 > mmax * mmax) {
       const Vec3 capped = m * (mmax / std::sqrt(m2));
-      if (kr > 0.0) tot.dissipated_friction += mmax * (m - capped).norm() / kr;
+      if (kr > 0.0) tot.dissipated_friction += 0.5 * (m2 - capped.squaredNorm()) / kr;
       m = capped;
     }
     *roll = m;
@@ -126,7 +127,12 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
     if (!(dist2 < rsum * rsum)) {
       if (active[p]) {
         active[p] = 0;
-        if constexpr (kFriction) m.pair_shear[p].setZero();
+        if constexpr (kFriction) {
+          // A spring left at separation (linear law) releases its energy: count it as friction loss.
+          const PairParams& pp = m.pair_params[m.clump_material[owner[i]] * nmat + m.clump_material[owner[j]]];
+          tot.dissipated_friction += Law::releasedShear(pp, m.pair_shear[p]);
+          m.pair_shear[p].setZero();
+        }
         if constexpr (kRolling) m.pair_roll[p].setZero();
       }
       continue;
@@ -173,7 +179,11 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
     if (!(overlap > 0.0)) {
       if (m.wpair_active[p]) {
         m.wpair_active[p] = 0;
-        if constexpr (kFriction) m.wpair_shear[p].setZero();
+        if constexpr (kFriction) {
+          const PairParams& pp = m.pair_params[m.clump_material[owner[s]] * nmat + wall.def.material];
+          tot.dissipated_friction += Law::releasedShear(pp, m.wpair_shear[p]);
+          m.wpair_shear[p].setZero();
+        }
         if constexpr (kRolling) m.wpair_roll[p].setZero();
       }
       continue;
@@ -232,9 +242,14 @@ void World::Impl::computeContactForces(StepStats& stats) {
   const int ns = numSpheres();
   const int nblocks = (ns + kBlock - 1) / kBlock;
   block_totals.assign(static_cast<size_t>(nblocks), BlockTotals{});
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
-  for (int b = 0; b < nblocks; ++b)
-    kernel(*this, b * kBlock, std::min(ns, (b + 1) * kBlock), block_totals[static_cast<size_t>(b)]);
+  if (threads <= 1 || nblocks < 2) {
+    for (int b = 0; b < nblocks; ++b)
+      kernel(*this, b * kBlock, std::min(ns, (b + 1) * kBlock), block_totals[static_cast<size_t>(b)]);
+  } else {
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int b = 0; b < nblocks; ++b)
+      kernel(*this, b * kBlock, std::min(ns, (b + 1) * kBlock), block_totals[static_cast<size_t>(b)]);
+  }
   BlockTotals total;
   for (const auto& t : block_totals) {
     total.dissipated_damping += t.dissipated_damping;
@@ -259,8 +274,7 @@ void World::Impl::reduceForces() {
   const bool local = any_local_damping;
   const bool external = !ext_force.empty();
   if (local) clump_loss.assign(static_cast<size_t>(nc), 0.0);
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
-  for (int c = 0; c < nc; ++c) {
+  parallelFor(nc, threads, [&](int c) {
     Vec3 f = mass[c] * g;
     Vec3 t = Vec3::Zero();
     if (external) {
@@ -311,7 +325,7 @@ void World::Impl::reduceForces() {
     }
     force[c] = f;
     torque[c] = t;
-  }
+  });
   if (local)
     for (int c = 0; c < nc; ++c) dissipated_damping += clump_loss[c];
 

@@ -77,7 +77,7 @@ std::string frameName(const char* kind, std::int64_t step) {
 }
 
 std::string xmlAttribute(const std::string& line, const std::string& name) {
-  const std::string key = name + "=\"";
+  const std::string key = " " + name + "=\"";  // the space keeps "step" from matching "timestep"
   const auto begin = line.find(key);
   if (begin == std::string::npos) return {};
   const auto end = line.find('"', begin + key.size());

@@ -406,6 +406,7 @@ Vec3 World::principalMoments(ClumpId id) const {
 }
 Vec3 World::force(ClumpId id) const {
   checkClump(*impl_, id);
+  if (!impl_->prepared) const_cast<Impl&>(*impl_).prepare();  // forces at t = 0
   return impl_->force[static_cast<size_t>(id)];
 }
 Vec3 World::spherePosition(int s) const {
@@ -428,6 +429,46 @@ const WallState& World::wall(WallId id) const {
 WallState& World::wall(WallId id) {
   if (id < 0 || id >= numWalls()) throw Error("wall " + std::to_string(id) + " does not exist");
   return impl_->walls[static_cast<size_t>(id)];
+}
+
+void World::setPose(ClumpId id, const Vec3& position, const Quat& orientation) {
+  checkClump(*impl_, id);
+  const double qn = orientation.norm();
+  if (!finite(position) || !(qn > 1e-12) || !std::isfinite(qn))
+    throw Error("clump " + std::to_string(id) + ": pose must be finite with a non-zero quaternion");
+  auto& m = *impl_;
+  const size_t c = static_cast<size_t>(id);
+  const ShapeData& shape = m.shapes[static_cast<size_t>(m.clump_shape[c])];
+  // Keep the body-frame angular momentum: the clump turns with its spin.
+  const Mat3 old_rot = m.orient[c].toRotationMatrix();
+  const Vec3 body_l = old_rot.transpose() * m.ang_mom[c];
+  m.pos[c] = position;
+  m.orient[c] = (orientation.normalized() * shape.principal_to_template).normalized();
+  const Mat3 rot = m.orient[c].toRotationMatrix();
+  m.ang_mom[c] = rot * body_l;
+  for (int k = 0; k < shape.count; ++k) {
+    const Vec3 off = rot * m.shape_body[static_cast<size_t>(shape.first + k)];
+    m.sph_off[static_cast<size_t>(m.clump_first[c] + k)] = off;
+    m.sph_pos[static_cast<size_t>(m.clump_first[c] + k)] = position + off;
+  }
+  m.dirty = true;  // contacts are searched again before the next force evaluation
+  if (m.prepared && m.step == 0) m.prepared = false;
+}
+
+void World::setVelocity(ClumpId id, const Vec3& velocity, const Vec3& angular_velocity) {
+  checkClump(*impl_, id);
+  if (!finite(velocity) || !finite(angular_velocity))
+    throw Error("clump " + std::to_string(id) + ": velocities must be finite");
+  auto& m = *impl_;
+  const size_t c = static_cast<size_t>(id);
+  const Mat3 rot = m.orient[c].toRotationMatrix();
+  Vec3 body_l = m.moments[c].cwiseProduct(rot.transpose() * angular_velocity);
+  for (int k = 0; k < 3; ++k)
+    if (m.inv_moments[c](k) == 0.0) body_l(k) = 0.0;
+  m.vel[c] = velocity;
+  m.ang_mom[c] = rot * body_l;
+  m.omega[c] = rot * m.inv_moments[c].cwiseProduct(body_l);
+  if (m.prepared && m.step == 0) m.prepared = false;
 }
 
 void World::setExternalLoad(ClumpId id, const Vec3& force, const Vec3& torque) {

@@ -182,6 +182,18 @@ inline double dampingRatio(double restitution) {
   return -l / std::sqrt(3.14159265358979323846 * 3.14159265358979323846 + l * l);
 }
 
+/// Runs f(i) for i in [0, n): serially on one thread or for short loops (no OpenMP overhead), else as a
+/// static OpenMP loop. Each f(i) must touch only its own outputs, so results do not depend on threads.
+template <class F>
+inline void parallelFor(int n, int threads, F&& f) {
+  if (threads <= 1 || n < 64) {
+    for (int i = 0; i < n; ++i) f(i);
+    return;
+  }
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int i = 0; i < n; ++i) f(i);
+}
+
 /// Volume, centroid and inertia (per unit density, about the centroid) of a union of spheres, overlaps
 /// counted once. Exact for one sphere or disjoint spheres; otherwise integrated on lines with exact
 /// chord unions (relative error ~1e-4).

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -158,7 +159,11 @@ TEST(MeshIo, SharedMeshesMatchTheReadmeTable) {
     EXPECT_EQ(m.F.rows(), expected.faces);
     EXPECT_NEAR(divergenceVolume(m), expected.volume, 2e-8 * expected.volume);
     const Eigen::RowVector3d extents = m.V.colwise().maxCoeff() - m.V.colwise().minCoeff();
-    for (int k = 0; k < 3; ++k) EXPECT_NEAR(extents[k], expected.extents[k], 1e-6 * expected.extents.maxCoeff());
+    // The README rounds extents to 6 significant digits but at most 6 decimals.
+    for (int k = 0; k < 3; ++k) {
+      const double last_digit = std::max(1e-6, std::pow(10.0, std::floor(std::log10(expected.extents[k])) - 5));
+      EXPECT_NEAR(extents[k], expected.extents[k], 0.5 * last_digit * (1 + 1e-9));
+    }
     EXPECT_EQ(m.units, "");  // no file states a unit
   }
 }
@@ -275,32 +280,34 @@ TEST(MeshIo, RoundTripsAreBitExactInEveryTextAndDoubleFormat) {
   EXPECT_EQ(files, 4);
 }
 
-TEST(MeshIo, StlRoundTripKeepsFloatPrecision) {
+TEST(MeshIo, StlRoundTrips) {
   const auto dir = clumpkit::test::scratchDir("mesh_io_stl");
   Mesh m = icosphere(2, 0.0537, Eigen::RowVector3d(1.3017, -0.9413, 0.6712));
   m.units = "m";
-  for (const bool ascii : {false, true}) {
-    SCOPED_TRACE(ascii ? "ascii" : "binary");
-    const auto path = (dir / (ascii ? "a.stl" : "b.stl")).string();
-    WriteOptions options;
-    options.ascii = ascii;
-    writeMesh(m, path, options);
-    if (!ascii) {
-      EXPECT_EQ(fs::file_size(path), 84u + 50u * std::uintmax_t(m.F.rows()));
-    } else {
-      EXPECT_EQ(readBytes(path).compare(0, 5, "solid"), 0);
-    }
-    const Mesh back = loadMesh(path);
-    // STL repeats each corner per face; welding gives back the shared vertices.
-    EXPECT_EQ(back.V.rows(), m.V.rows());
-    ASSERT_EQ(back.F.rows(), m.F.rows());
-    for (Eigen::Index f = 0; f < m.F.rows(); ++f)
-      for (int c = 0; c < 3; ++c)
-        for (int k = 0; k < 3; ++k)
-          ASSERT_EQ(back.V(back.F(f, c), k), double(float(m.V(m.F(f, c), k))));
-    EXPECT_NEAR(divergenceVolume(back), divergenceVolume(m), 1e-6 * divergenceVolume(m));
-    EXPECT_EQ(back.units, ascii ? "" : "m");  // the binary header records the unit
-  }
+  // Binary STL stores float32: every corner comes back as the float nearest to it.
+  const auto binary = (dir / "b.stl").string();
+  writeMesh(m, binary);
+  EXPECT_EQ(fs::file_size(binary), 84u + 50u * std::uintmax_t(m.F.rows()));
+  const Mesh back = loadMesh(binary);
+  EXPECT_EQ(back.V.rows(), m.V.rows());  // STL repeats each corner per face; welding shares them again
+  ASSERT_EQ(back.F.rows(), m.F.rows());
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int c = 0; c < 3; ++c)
+      for (int k = 0; k < 3; ++k) ASSERT_EQ(back.V(back.F(f, c), k), double(float(m.V(m.F(f, c), k))));
+  EXPECT_NEAR(divergenceVolume(back), divergenceVolume(m), 1e-6 * divergenceVolume(m));
+  EXPECT_EQ(back.units, "m");  // recorded in the 80-byte header
+  // ASCII STL is text: ours carries the shortest exact decimals, so it round-trips bit for bit.
+  WriteOptions ascii;
+  ascii.ascii = true;
+  const auto text = (dir / "a.stl").string();
+  writeMesh(m, text, ascii);
+  EXPECT_EQ(readBytes(text).compare(0, 6, "solid "), 0);
+  const Mesh back_text = loadMesh(text);
+  EXPECT_EQ(back_text.V.rows(), m.V.rows());
+  ASSERT_EQ(back_text.F.rows(), m.F.rows());
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int c = 0; c < 3; ++c)
+      for (int k = 0; k < 3; ++k) ASSERT_TRUE(bitEqual(back_text.V(back_text.F(f, c), k), m.V(m.F(f, c), k)));
 }
 
 TEST(MeshIo, WritesAreAtomicAndRefuseBadTargets) {

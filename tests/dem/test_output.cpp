@@ -166,7 +166,9 @@ TEST(Output, CsvRowsReadBackExactlyAndPvdIsValidAfterEveryFrame) {
     }
   }
   // Every frame the collections name exists and is well-formed, with one point per member sphere.
-  for (const auto& frame : dem::PvdCollection::read((dir / "particles.pvd").string()).frames()) {
+  const dem::PvdCollection collection = dem::PvdCollection::read((dir / "particles.pvd").string());
+  ASSERT_EQ(collection.frames().size(), static_cast<std::size_t>(frames));
+  for (const auto& frame : collection.frames()) {
     const std::string vtu = readFile(dir / frame.file);
     EXPECT_TRUE(wellFormedXml(vtu)) << frame.file;
     EXPECT_NE(vtu.find("NumberOfPoints=\"4\""), std::string::npos) << frame.file;

@@ -45,6 +45,12 @@ std::string errorOf(const json& scene, const std::string& base_dir = ".") {
   return "";
 }
 
+const dem::ClumpShapeDef& shapeNamed(const Scene& scene, const std::string& name) {
+  for (const dem::ClumpShapeDef& shape : scene.shapes)
+    if (shape.name == name) return shape;
+  throw std::runtime_error("no template " + name);
+}
+
 json with(json scene, const std::string& pointer, const json& value) {
   scene[json::json_pointer(pointer)] = value;
   return scene;
@@ -245,7 +251,7 @@ TEST(SceneJson, TemplateFileInMillimetresIsConvertedToMetres) {
   scene["templates"]["a"] = {{"file", "stone.clump.json"}};
   const Scene s = parse(scene, dir.string());
   ASSERT_EQ(s.shapes.size(), 2u);
-  const dem::ClumpShapeDef& a = s.shapes[1];
+  const dem::ClumpShapeDef& a = shapeNamed(s, "a");
   EXPECT_EQ(a.name, "a");
   ASSERT_EQ(a.spheres.size(), 2u);
   EXPECT_NEAR(a.spheres[0].radius, 5e-3, 1e-18);
@@ -258,7 +264,7 @@ TEST(SceneJson, TemplateFileInMillimetresIsConvertedToMetres) {
   // A mass override keeps the mesh's inertia shape, scaled to the given mass.
   scene["templates"]["a"]["mass"] = 0.003;
   const Scene m = parse(scene, dir.string());
-  EXPECT_NEAR(m.shapes[1].inertia(1, 1), 200000e-15 * 0.003 / 1000e-9, 1e-18);
+  EXPECT_NEAR(shapeNamed(m, "a").inertia(1, 1), 200000e-15 * 0.003 / 1000e-9, 1e-18);
 
   // The loader alone gives the same shape.
   const dem::ClumpShapeDef direct = dem::loadClumpTemplate((dir / "stone.clump.json").string());
@@ -278,7 +284,7 @@ TEST(SceneJson, TemplateFileWithoutUnitsIsAnError) {
   // The template entry may give the units.
   scene["templates"]["a"]["units"] = "mm";
   const Scene s = parse(scene, dir.string());
-  EXPECT_NEAR(s.shapes[1].spheres[0].radius, 5e-3, 1e-18);
+  EXPECT_NEAR(shapeNamed(s, "a").spheres[0].radius, 5e-3, 1e-18);
   scene["templates"]["a"]["units"] = "furlong";
   EXPECT_EQ(errorOf(scene, dir.string()).rfind("scene.json: /templates/a/units: unknown units", 0), 0u);
 

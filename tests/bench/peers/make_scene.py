@@ -48,8 +48,9 @@ PARAMS = {
     # settling run (LAMMPS, produces the dense bed): mass-proportional normal/tangential damping
     "settle_gamma_n": 2.0e4,  # 1/s   (F = -m_eff gamma_n v_n), zeta ~ 0.2-0.3
     "settle_gamma_t": 1.0e4,
-    "settle_steps": 90000,
-    "settle_viscous_steps": 30000,  # then a global drag phase to remove what is left
+    "settle_time_step": 5.0e-6,  # s, larger than the benchmark's: the bed only has to come to rest
+    "settle_steps": 26000,
+    "settle_viscous_steps": 8000,  # then a global drag phase to remove what is left
     "settle_viscous_gamma": 5.0e-3,  # kg/s per atom
 }
 
@@ -418,7 +419,7 @@ def write_lammps(state, steps, d, settle=False):
       f"fix wx all wall/gran hooke/history {gran} xplane {fmt(bx[0])} {fmt(bx[1])}",
       f"fix wy all wall/gran hooke/history {gran} yplane {fmt(by[0])} {fmt(by[1])}",
       f"fix wz all wall/gran hooke/history {gran} zplane {fmt(bz[0])} NULL",
-      f"timestep {fmt(p['time_step'])}", "compute kea all ke/atom", "compute ket all reduce sum c_kea",
+      f"timestep {fmt(p['settle_time_step'] if settle else p['time_step'])}", "compute kea all ke/atom", "compute ket all reduce sum c_kea",
       "thermo_style custom step atoms c_ket cpu", "thermo_modify lost error",
       f"thermo {max(1, steps // 10)}",
   ]
@@ -566,7 +567,9 @@ def write_clumpkit(state, steps, d):
   os.makedirs(d, exist_ok=True)
   bx, by, bz = state["box"]["x"], state["box"]["y"], state["box"]["z"]
   scene = {
+      "description": f"peer benchmark ({state['variant']}, {len(state['clumps'])} clumps), tests/bench/peers",
       "gravity": [0.0, 0.0, -p["gravity"]], "time_step": p["time_step"], "steps": steps,
+      "verlet_skin": p["skin"],
       "materials": {"stone": {"density": p["density"], "contact": "linear", "normal_stiffness": p["kn"],
                               "tangential_stiffness": p["kt"], "friction": p["friction"], "restitution": 1.0,
                               "rolling_friction": 0.0, "local_damping": 0.0}},

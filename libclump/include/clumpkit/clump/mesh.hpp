@@ -40,8 +40,9 @@ Mesh loadMesh(const std::string& path, const LoadOptions& options = {});
 
 /// Writes by extension: .stl (binary), .obj, .ply (binary little-endian, double coordinates), .off.
 /// Written to a temporary name and renamed, so a failure never leaves half a file. Text formats use the
-/// shortest decimal form that reads back to the same double, so OBJ/OFF/PLY round trips are bit-exact;
-/// STL stores float32. The unit (if any) is recorded in a comment that loadMesh reads back.
+/// shortest decimal form that reads back to the same double, so OBJ/OFF/PLY/ASCII-STL round trips are
+/// bit-exact; binary STL stores float32. The unit (if any) is recorded in a comment (binary STL: the
+/// header) that loadMesh reads back.
 void writeMesh(const Mesh& mesh, const std::string& path);
 
 struct WriteOptions {

@@ -39,8 +39,8 @@ struct RepairOptions {
   bool wrap = false;                  ///< rebuild a watertight surface with an alpha wrap (for broken scans)
   double wrap_alpha_fraction = 0.02;  ///< alpha as a fraction of the bounding-box diagonal
   double wrap_offset_fraction = 0.002;///< offset as a fraction of the bounding-box diagonal
-  double max_hole_fraction = 0.1;     ///< holes with a perimeter up to this fraction of the bounding-box
-                                      ///< diagonal are filled; larger holes are refused (unless wrap)
+  double max_hole_fraction = 0.02;    ///< a hole is filled if the patch filling it has at most this
+                                      ///< fraction of the surface area; larger holes are refused (unless wrap)
   double max_stray_fraction = 0.1;    ///< components other than the largest are dropped (with a warning)
                                       ///< if their volume (area, for open ones) is at most this fraction
                                       ///< of the largest one's; bigger ones mean several particles: refused

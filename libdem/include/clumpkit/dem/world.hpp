@@ -195,6 +195,11 @@ public:
   void saveCheckpoint(std::ostream& out) const;
   void loadCheckpoint(std::istream& in);
 
+  /// Moves a clump (centre of mass, template-to-world orientation) or sets its velocities (world frame),
+  /// e.g. to place stones or to stop a settled bed. Contacts are searched again at the next step.
+  void setPose(ClumpId id, const Vec3& position, const Quat& orientation);
+  void setVelocity(ClumpId id, const Vec3& velocity, const Vec3& angular_velocity);
+
   /// A constant external force (N, at the centre of mass) and torque (N m, world frame) added to gravity
   /// and the contacts at every step until changed; zero both to remove.
   void setExternalLoad(ClumpId id, const Vec3& force, const Vec3& torque);

@@ -1,0 +1,11 @@
+# Google Benchmark programs: one executable per tests/bench/bench_*.cpp (speed targets live here, not in
+# timed tests). Peer comparisons (LAMMPS, LIGGGHTS, Yade) are scripts in peers/.
+find_package(benchmark REQUIRED)
+file(GLOB _benches CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+foreach(_src IN LISTS _benches)
+  get_filename_component(_name ${_src} NAME_WE)
+  add_executable(${_name} ${_src})
+  target_include_directories(${_name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  target_link_libraries(${_name} PRIVATE clumpkit::dem clumpkit::clump benchmark::benchmark)
+  clumpkit_target_defaults(${_name})
+endforeach()
