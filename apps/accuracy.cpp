@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-// clumpkit accuracy [-o DIR] [--quick]: the integrator against exact answers, error against time step and cost.
+// clumpkit accuracy [-o DIR] [--quick]: the integrator against exact answers, error against time step and
+// cost.
 #include "commands.hpp"
 #include "progress.hpp"
 #include "svg_plot.hpp"
@@ -7,6 +8,7 @@
 #include "clumpkit/dem/accuracy.hpp"
 #include "clumpkit/dem/output.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -27,7 +29,8 @@ struct AccuracyArgs {
 
 std::string csv(const std::vector<acc::AccuracyRow>& rows) {
   std::string out =
-      "scenario,dt,steps,seconds,orientation_error,omega_error,energy_error,angular_momentum_error,position_error,"
+      "scenario,dt,steps,seconds,orientation_error,omega_error,energy_error,angular_momentum_error,position_"
+      "error,"
       "flips,flips_exact\n";
   for (const acc::AccuracyRow& r : rows) {
     out += r.scenario + "," + dem::formatNumber(r.dt) + "," + std::to_string(r.steps) + "," +
@@ -40,14 +43,17 @@ std::string csv(const std::vector<acc::AccuracyRow>& rows) {
 }
 
 bool isTop(const std::string& scenario) { return scenario.rfind("top_", 0) == 0; }
+/// Rotational scenarios (tops and spin-up): their error is the orientation angle.
+bool isRotation(const std::string& scenario) { return isTop(scenario) || scenario == "spin_up"; }
 
 /// One series per scenario of `value` against `x` (only scenarios with more than one time step).
 std::vector<PlotSeries> series(const std::vector<acc::AccuracyRow>& rows, bool tops,
-                               double (*x)(const acc::AccuracyRow&), double (*value)(const acc::AccuracyRow&)) {
+                               double (*x)(const acc::AccuracyRow&),
+                               double (*value)(const acc::AccuracyRow&)) {
   std::map<std::string, PlotSeries> by_name;
   std::vector<std::string> order;
   for (const acc::AccuracyRow& r : rows) {
-    if (isTop(r.scenario) != tops || r.scenario == "top_long") continue;
+    if (isRotation(r.scenario) != tops || r.scenario == "top_long") continue;
     if (!by_name.count(r.scenario)) order.push_back(r.scenario);
     PlotSeries& s = by_name[r.scenario];
     s.label = r.scenario;
@@ -96,7 +102,8 @@ void accuracyCommand(const AccuracyArgs& args) {
       (dir / "accuracy_error_vs_dt.svg").string(),
       svgStackedPlots({series(rows, true, dt, orientation), series(rows, true, dt, energy),
                        series(rows, false, dt, position)},
-                      {plot("Torque-free tops: orientation error", "time step (s)", "max angle error (rad)"),
+                      {plot("Rotation (torque-free tops, spin-up): orientation error", "time step (s)",
+                            "max angle error (rad)"),
                        plot("Torque-free tops: energy error", "time step (s)", "max relative energy error"),
                        plot("Ballistic flight: position error", "time step (s)", "max position error (m)")}));
   dem::writeFileAtomically(
@@ -111,7 +118,7 @@ void accuracyCommand(const AccuracyArgs& args) {
   std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> sweeps;
   for (const acc::AccuracyRow& r : rows) {
     sweeps[r.scenario].first.push_back(r.dt);
-    sweeps[r.scenario].second.push_back(isTop(r.scenario) ? r.orientation_error : r.position_error);
+    sweeps[r.scenario].second.push_back(isRotation(r.scenario) ? r.orientation_error : r.position_error);
   }
   std::printf("%-18s %10s %12s %12s %12s %12s %8s\n", "scenario", "dt", "orient_err", "energy_err", "L_err",
               "pos_err", "flips");
@@ -122,7 +129,14 @@ void accuracyCommand(const AccuracyArgs& args) {
   }
   for (const auto& [name, sweep] : sweeps) {
     if (sweep.first.size() < 2) continue;
-    std::printf("observed order %-18s %.2f\n", name.c_str(), acc::convergenceOrder(sweep.first, sweep.second));
+    const double worst = *std::max_element(sweep.second.begin(), sweep.second.end());
+    if (worst < 1e-9) {  // exact for this case (constant force or torque): what is left is round-off
+      std::printf("%-18s exact up to round-off (max error %.2g %s)\n", name.c_str(), worst,
+                  isRotation(name) ? "rad" : "m");
+      continue;
+    }
+    std::printf("%-18s observed order %.2f\n", name.c_str(),
+                acc::convergenceOrder(sweep.first, sweep.second));
   }
   std::printf("wrote %s/accuracy.csv, accuracy_error_vs_dt.svg, accuracy_error_vs_cost.svg\n",
               args.output_dir.c_str());

@@ -21,6 +21,7 @@ void setupMakeStones(CLI::App& sub);
 void setupMesh2Clump(CLI::App& sub);
 void setupRun(CLI::App& sub);
 void setupAccuracy(CLI::App& sub);
+void setupCompact(CLI::App& sub);
 
 struct Command {
   const char* name;
@@ -34,6 +35,7 @@ inline const Command kCommands[] = {
      setupMesh2Clump},
     {"run", "Run a DEM scene (JSON) and write energy, trajectories and VTU frames", setupRun},
     {"accuracy", "Run the integrator accuracy suite and write CSV and SVG of error against cost", setupAccuracy},
+    {"compact", "Build a specimen from a gradation and compact it (Superpave gyratory or static)", setupCompact},
 };
 
 /// A command that finished with a specific exit code and message (for example 3: a run stopped by a

@@ -123,9 +123,17 @@ std::vector<TemplateShape> loadLibrary(const MixtureConfig& config, double targe
     TemplateShape s;
     s.name = file.filename().string();
     clump::ClumpTemplate tpl;
+    double mesh_size = 0.0;  // the mesh's own extent, so every fidelity level maps to the same sieve size
     if (isClumpFile(file)) {
       tpl = clump::readClumpJson(file.string());
     } else {
+      const clump::Mesh source = clump::loadMesh(file.string());
+      {
+        const clump::MassProperties mp = clump::computeMassProperties(source);
+        std::vector<Eigen::Vector3d> vertices;
+        for (Eigen::Index i = 0; i < source.V.rows(); ++i) vertices.push_back(source.V.row(i).transpose());
+        mesh_size = intermediateExtent(vertices, mp);
+      }
       // Cached by content and fidelity so a re-run (or another mixture) does not convert again.
       const std::string sha = clump::sha256File(file.string());
       char key[64];
@@ -135,8 +143,7 @@ std::vector<TemplateShape> loadLibrary(const MixtureConfig& config, double targe
       if (fs::exists(cached)) {
         tpl = clump::readClumpJson(cached.string());
       } else {
-        const clump::Mesh loaded = clump::loadMesh(file.string());
-        const clump::Mesh mesh = clump::repairMesh(loaded, {}, file.string());
+        const clump::Mesh mesh = clump::repairMesh(source, {}, file.string());
         const clump::MassProperties mp = clump::computeMassProperties(mesh);
         clump::GenerateOptions go;
         go.target_iou = target_iou;
@@ -163,7 +170,7 @@ std::vector<TemplateShape> loadLibrary(const MixtureConfig& config, double targe
       for (int axis = 0; axis < 3; ++axis)
         for (double sign : {-1.0, 1.0})
           extremes.push_back(sp.center + sign * sp.radius * s.mass.principal_axes.col(axis));
-    s.size = intermediateExtent(extremes, s.mass);
+    s.size = mesh_size > 0.0 ? mesh_size : intermediateExtent(extremes, s.mass);
     if (!(s.size > 0.0) || s.spheres.empty())
       throw InputError(file.string() + ": the clump has no spheres or no extent");
     shapes.push_back(std::move(s));
@@ -685,7 +692,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   nlohmann::json per_class = nlohmann::json::array();
   for (size_t c = 0; c < classes.size(); ++c)
     per_class.push_back({{"lower_mm", classes[c].lower_mm}, {"upper_mm", classes[c].upper_mm}, {"stones", class_count[c]},
-                         {"mass_g", class_mass[c]}, {"target_mass_g", classes[c].mass_fraction * actual_mass_g},
+                         {"mass_g", class_mass[c]}, {"target_mass_g", classes[c].mass_fraction * stone_mass_g},
                          {"target_iou", classTargetIou(config, classes[c].upper_mm)}});
   summary["size_classes"] = per_class;
   summary["time_step_s"] = dt;

@@ -76,13 +76,14 @@ void run(const MakeStonesArgs& a) {
 
   std::string manifest =
       "file,kind,seed,size,units,vertices,faces,volume,d_eq,elongation,flatness,sphericity,convexity\n";
-  std::printf("%-28s %-10s %8s %6s %14s %10s %6s %6s %6s\n", "file", "kind", "size", "faces", "volume", "d_eq",
-              "I/L", "S/I", "conv");
+  std::printf("%-28s %-10s %8s %6s %14s %10s %6s %6s %6s\n", "file", "kind", "size", "faces", "volume",
+              "d_eq", "I/L", "S/I", "conv");
   for (int i = 0; i < a.count; ++i) {
     cc::StoneOptions o;
     o.kind = kinds[static_cast<std::size_t>(i) % kinds.size()];
     o.seed = cc::stoneSeed(a.seed, static_cast<std::uint64_t>(i));
-    const double u = static_cast<double>(cc::stoneSeed(o.seed, 0xA11CEull) >> 11) * (1.0 / 9007199254740992.0);
+    const double u =
+        static_cast<double>(cc::stoneSeed(o.seed, 0xA11CEull) >> 11) * (1.0 / 9007199254740992.0);
     o.size = size_lo + (size_hi - size_lo) * u;
     o.subdivisions = a.subdivisions;
     o.roughness = a.roughness;
@@ -104,13 +105,13 @@ void run(const MakeStonesArgs& a) {
       const cc::MassProperties mp = cc::computeMassProperties(mesh);
       const cc::ShapeDescriptors sd = cc::computeShapeDescriptors(mesh, mp);
       cc::writeMesh(mesh, (fs::path(a.out_dir) / name).string());
-      manifest += name + "," + cc::stoneKindName(o.kind) + "," + std::to_string(o.seed) + "," + g17(o.size) + "," +
-                  a.units + "," + std::to_string(mesh.V.rows()) + "," + std::to_string(mesh.F.rows()) + "," +
-                  g17(mp.volume) + "," + g17(mp.d_eq) + "," + g17(sd.elongation) + "," + g17(sd.flatness) + "," +
-                  g17(sd.sphericity) + "," + g17(sd.convexity) + "\n";
+      manifest += name + "," + cc::stoneKindName(o.kind) + "," + std::to_string(o.seed) + "," + g17(o.size) +
+                  "," + a.units + "," + std::to_string(mesh.V.rows()) + "," + std::to_string(mesh.F.rows()) +
+                  "," + g17(mp.volume) + "," + g17(mp.d_eq) + "," + g17(sd.elongation) + "," +
+                  g17(sd.flatness) + "," + g17(sd.sphericity) + "," + g17(sd.convexity) + "\n";
       std::printf("%-28s %-10s %8.3f %6lld %14.6g %10.5g %6.3f %6.3f %6.3f\n", name.c_str(),
-                  cc::stoneKindName(o.kind), o.size, static_cast<long long>(mesh.F.rows()), mp.volume, mp.d_eq,
-                  sd.elongation, sd.flatness, sd.convexity);
+                  cc::stoneKindName(o.kind), o.size, static_cast<long long>(mesh.F.rows()), mp.volume,
+                  mp.d_eq, sd.elongation, sd.flatness, sd.convexity);
     }
   }
   const std::string manifest_path = (fs::path(a.out_dir) / "stones.csv").string();
@@ -124,19 +125,22 @@ void run(const MakeStonesArgs& a) {
 void setupMakeStones(CLI::App& sub) {
   auto args = std::make_shared<MakeStonesArgs>();
   sub.description(
-      "Generate a seeded library of synthetic stones: closed, manifold, outward-oriented triangle meshes whose\n"
+      "Generate a seeded library of synthetic stones: closed, manifold, outward-oriented triangle meshes "
+      "whose\n"
       "exact volume is reported (divergence theorem). Stone i has kind KINDS[i mod n] and is written as\n"
       "FORMATS[i mod m] (or in every format with --every-format). A manifest stones.csv lists file, kind,\n"
       "seed, size, faces, volume, d_eq and shape descriptors. Same seed and options give identical files.\n"
       "Exit code 0 on success, 2 on bad arguments.");
   sub.add_option("-o,--output", args->out_dir, "Output folder (created if missing)")->required();
   sub.add_option("--count", args->count, "Number of stones")->capture_default_str();
-  sub.add_option("--seed", args->seed, "Base seed; each stone gets its own seed from it")->capture_default_str();
+  sub.add_option("--seed", args->seed, "Base seed; each stone gets its own seed from it")
+      ->capture_default_str();
   sub.add_option("--kinds", args->kinds, "Comma-separated kinds: crushed, elongated, flat, dented")
       ->delimiter(',')
       ->capture_default_str();
-  sub.add_option("--size", args->size,
-                 "Longest extent L of each stone, in --units: SIZE, or MIN:MAX for sizes drawn uniformly (seeded)")
+  sub.add_option(
+         "--size", args->size,
+         "Longest extent L of each stone, in --units: SIZE, or MIN:MAX for sizes drawn uniformly (seeded)")
       ->capture_default_str();
   sub.add_option("--formats", args->formats, "Comma-separated mesh formats: stl (binary), obj, ply, off")
       ->delimiter(',')
@@ -148,7 +152,8 @@ void setupMakeStones(CLI::App& sub) {
   sub.add_option("--subdivisions", args->subdivisions, "Icosphere levels: 20*4^n faces (3: 1280, 4: 5120)")
       ->check(CLI::Range(1, 7))
       ->capture_default_str();
-  sub.add_option("--roughness", args->roughness, "RMS relative surface roughness (negative: the kind's default)")
+  sub.add_option("--roughness", args->roughness,
+                 "RMS relative surface roughness (negative: the kind's default)")
       ->capture_default_str();
   sub.callback([args] { run(*args); });
 }

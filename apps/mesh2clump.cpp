@@ -9,8 +9,8 @@
 #include "progress.hpp"
 #include "svg_plot.hpp"
 
-#include <nlohmann/json.hpp>
 #include <omp.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -69,10 +69,12 @@ MinRadius parseMinRadius(const std::string& text) {
     r.value = std::stod(number, &used);
     if (used != number.size()) throw std::invalid_argument(text);
   } catch (const std::exception&) {
-    throw InputError("--min-radius: expected a length (e.g. 0.2) or a fraction of d_eq (e.g. 0.05deq), got '" +
-                     text + "'");
+    throw InputError(
+        "--min-radius: expected a length (e.g. 0.2) or a fraction of d_eq (e.g. 0.05deq), got '" + text +
+        "'");
   }
-  if (!(r.value >= 0) || !std::isfinite(r.value)) throw InputError("--min-radius must be >= 0, got '" + text + "'");
+  if (!(r.value >= 0) || !std::isfinite(r.value))
+    throw InputError("--min-radius must be >= 0, got '" + text + "'");
   if (r.of_deq && r.value >= 0.5) throw InputError("--min-radius: a fraction of d_eq must be below 0.5");
   return r;
 }
@@ -207,7 +209,13 @@ Converted convertOne(const std::string& input, const std::string& out_json, cons
   go.min_radius = s.min_radius.absolute(p.mass.d_eq);
   Converted c;
   c.shape = cc::computeShapeDescriptors(p.mesh, p.mass);
-  c.result = cc::generate(p.mesh, p.mass, go);
+  try {
+    c.result = cc::generate(p.mesh, p.mass, go);
+  } catch (const cc::Error& e) {
+    const std::string what = e.what();
+    if (what.find(input) != std::string::npos) throw;
+    throw cc::Error(input + ": " + what);  // every message names the file
+  }
   if (c.result.spheres.empty()) throw cc::Error(input + ": the generator produced no sphere");
 
   cc::ClumpTemplate t;
@@ -226,7 +234,8 @@ Converted convertOne(const std::string& input, const std::string& out_json, cons
   if (!parent.empty()) {
     std::error_code ec;
     fs::create_directories(parent, ec);
-    if (!fs::is_directory(parent)) throw cc::Error(out_json + ": cannot create the folder " + parent.string());
+    if (!fs::is_directory(parent))
+      throw cc::Error(out_json + ": cannot create the folder " + parent.string());
   }
   const std::string base = baseOf(out_json);
   for (cc::ExportFormat f : s.exports)
@@ -251,10 +260,10 @@ void printReport(const std::string& input, const Prepared& p, const Converted& c
               p.mass.principal_moments.y(), p.mass.principal_moments.z());
   std::printf("  shape    elongation I/L %.3f  flatness S/I %.3f  sphericity %.3f  convexity %.3f\n",
               c.shape.elongation, c.shape.flatness, c.shape.sphericity, c.shape.convexity);
-  std::printf("  clump    %d spheres  IoU %.4f  volume ratio %.4f  Hausdorff %.4g (%.4f d_eq)  mean distance "
-              "%.4g (%.4f d_eq)\n",
-              m.n_spheres, m.iou, m.volume_ratio, m.hausdorff, m.hausdorff / d, m.mean_distance,
-              m.mean_distance / d);
+  std::printf(
+      "  clump    %d spheres  IoU %.4f  volume ratio %.4f  Hausdorff %.4g (%.4f d_eq)  mean distance "
+      "%.4g (%.4f d_eq)\n",
+      m.n_spheres, m.iou, m.volume_ratio, m.hausdorff, m.hausdorff / d, m.mean_distance, m.mean_distance / d);
   std::printf("           inertia error %.4f  axis angle %.3f deg  min radius %.4g (%.4f d_eq)  %.3f s\n",
               m.inertia_error, m.axis_angle_deg, m.min_radius, m.min_radius / d, m.seconds);
   if (m.union_mass.volume > 0)
@@ -262,7 +271,8 @@ void printReport(const std::string& input, const Prepared& p, const Converted& c
                 m.union_mass.principal_moments.x(), m.union_mass.principal_moments.y(),
                 m.union_mass.principal_moments.z());
   if (c.result.reached_max_spheres && has_targets)
-    std::printf("  note     the sphere cap was reached before every target was met (values above are achieved)\n");
+    std::printf(
+        "  note     the sphere cap was reached before every target was met (values above are achieved)\n");
   for (const auto& w : c.written) std::printf("  wrote    %s\n", w.c_str());
 }
 
@@ -274,7 +284,8 @@ void runSweep(const Mesh2ClumpArgs& a, const Settings& s, const Prepared& p) {
   const cc::Method methods[] = {cc::Method::Cover, cc::Method::Edt, cc::Method::Ferellec, cc::Method::Favier};
   const double d = p.mass.d_eq;
   std::string csv =
-      "method,max_spheres,n_spheres,iou,volume_ratio,hausdorff,hausdorff_over_deq,mean_distance,inertia_error,"
+      "method,max_spheres,n_spheres,iou,volume_ratio,hausdorff,hausdorff_over_deq,mean_distance,inertia_"
+      "error,"
       "axis_angle_deg,seconds,status\n";
   std::vector<PlotSeries> iou, hausdorff, seconds;
   Progress progress("sweep", static_cast<std::int64_t>(caps.size() * 4), "runs");
@@ -292,8 +303,8 @@ void runSweep(const Mesh2ClumpArgs& a, const Settings& s, const Prepared& p) {
       try {
         const cc::GenerateResult r = cc::generate(p.mesh, p.mass, go);
         const cc::Metrics& m = r.metrics;
-        row += std::to_string(m.n_spheres) + "," + g(m.iou) + "," + g(m.volume_ratio) + "," + g(m.hausdorff) + "," +
-               g(m.hausdorff / d) + "," + g(m.mean_distance) + "," + g(m.inertia_error) + "," +
+        row += std::to_string(m.n_spheres) + "," + g(m.iou) + "," + g(m.volume_ratio) + "," + g(m.hausdorff) +
+               "," + g(m.hausdorff / d) + "," + g(m.mean_distance) + "," + g(m.inertia_error) + "," +
                g(m.axis_angle_deg) + "," + g(m.seconds) + ",ok\n";
         if (m.n_spheres > 0) {
           si.x.push_back(m.n_spheres), si.y.push_back(m.iou);
@@ -323,8 +334,8 @@ void runSweep(const Mesh2ClumpArgs& a, const Settings& s, const Prepared& p) {
 int runFolder(const Mesh2ClumpArgs& a, const Settings& s) {
   std::vector<fs::path> files;
   std::error_code ec;
-  for (auto it = fs::recursive_directory_iterator(a.input, ec); !ec && it != fs::recursive_directory_iterator();
-       it.increment(ec))
+  for (auto it = fs::recursive_directory_iterator(a.input, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
     if (it->is_regular_file() && isMeshFile(it->path())) files.push_back(fs::relative(it->path(), a.input));
   if (ec) throw InputError(a.input + ": cannot list the folder: " + ec.message());
   if (files.empty()) throw InputError(a.input + ": no .stl, .obj, .ply or .off files in this folder");
@@ -347,7 +358,8 @@ int runFolder(const Mesh2ClumpArgs& a, const Settings& s) {
     const fs::path& rel = files[static_cast<std::size_t>(i)];
     const std::string stem = fs::path(rel).replace_extension().generic_string();
     const std::string out_json =
-        (fs::path(a.output) / (stems[stem] > 1 ? rel.generic_string() + ".json" : stem + ".json")).string();
+        (fs::path(a.output) / (stems.at(stem) > 1 ? rel.generic_string() + ".json" : stem + ".json"))
+            .string();
     std::string row = csvField(rel.generic_string()) + ",";
     try {
       // Stone i (in sorted order) uses seed S + i, whatever the thread count: rerun it alone with that seed.
@@ -387,7 +399,8 @@ void run(const Mesh2ClumpArgs& a) {
   Prepared p;
   const Converted c = convertOne(a.input, a.output, s, a, &p, a.seed, s.generate.threads);
   for (const auto& w : p.warnings) std::fprintf(stderr, "clumpkit: warning: %s\n", w.c_str());
-  for (const auto& w : c.result.warnings) std::fprintf(stderr, "clumpkit: warning: %s: %s\n", a.input.c_str(), w.c_str());
+  for (const auto& w : c.result.warnings)
+    std::fprintf(stderr, "clumpkit: warning: %s: %s\n", a.input.c_str(), w.c_str());
   const bool has_targets = a.target_iou > 0 || a.target_hausdorff > 0;
   printReport(a.input, p, c, has_targets);
   if (a.sweep) runSweep(a, s, p);
@@ -398,46 +411,56 @@ void run(const Mesh2ClumpArgs& a) {
 void setupMesh2Clump(CLI::App& sub) {
   auto args = std::make_shared<Mesh2ClumpArgs>();
   sub.description(
-      "Convert a closed triangle mesh (STL, OBJ, PLY, OFF) into a clump template: the fewest spheres that meet\n"
+      "Convert a closed triangle mesh (STL, OBJ, PLY, OFF) into a clump template: the fewest spheres that "
+      "meet\n"
       "every target given, the mesh's exact mass properties and measured fidelity (IoU, Hausdorff, ...).\n"
       "Without targets the generator aims at IoU 0.9.\n"
       "\n"
       "INPUT may be a folder: every .stl/.obj/.ply/.off below it is converted on all cores (--threads) into\n"
-      "-o DIR (mirroring sub-folders), with a progress line and DIR/summary.csv (file,spheres,iou,hausdorff,\n"
-      "seconds,status; hausdorff in mesh units). Files are sorted by path and file i uses seed S+i, so results\n"
+      "-o DIR (mirroring sub-folders), with a progress line and DIR/summary.csv "
+      "(file,spheres,iou,hausdorff,\n"
+      "seconds,status; hausdorff in mesh units). Files are sorted by path and file i uses seed S+i, so "
+      "results\n"
       "do not depend on the thread count. A failing stone gets status \"error: ...\" and the rest go on.\n"
       "\n"
       "Outputs: OUT.json (format clumpkit-clump v1) and, with --export, OUT.csv, OUT.yade.txt,\n"
       "OUT.liggghts.txt, OUT.p3dat, OUT.spheres.vtu + OUT.mesh.vtu. --sweep also writes OUT.sweep.csv and\n"
       "OUT.sweep.svg (every generator, sphere caps 1, 2, 4, ... --sweep-max). Files are written atomically.\n"
       "\n"
-      "Exit codes: 0 success (also when --max-spheres stopped short of a target: a warning gives the achieved\n"
-      "values); 2 bad arguments or bad input (missing, empty, truncated or garbage file, NaN coordinates, zero\n"
+      "Exit codes: 0 success (also when --max-spheres stopped short of a target: a warning gives the "
+      "achieved\n"
+      "values); 2 bad arguments or bad input (missing, empty, truncated or garbage file, NaN coordinates, "
+      "zero\n"
       "volume, open mesh without --wrap), and nothing is written; in folder mode 2 when any stone failed.");
   sub.add_option("input", args->input, "Mesh file, or a folder of meshes")->required();
   sub.add_option("-o,--output", args->output, "Output JSON file (or output folder when INPUT is a folder)")
       ->required();
-  sub.add_option("--method", args->method, "Generator: default, edt, ferellec, favier")->capture_default_str();
+  sub.add_option("--method", args->method, "Generator: default, edt, ferellec, favier")
+      ->capture_default_str();
   sub.add_option("--target-iou", args->target_iou, "Stop at this IoU against the mesh, in (0, 1)")
       ->check(CLI::Range(0.0, 0.9999));
   sub.add_option("--target-hausdorff", args->target_hausdorff,
                  "Stop at this two-sided Hausdorff distance, as a fraction of d_eq (e.g. 0.05)")
       ->check(CLI::PositiveNumber);
-  sub.add_option("--max-spheres", args->max_spheres, "Never use more spheres than this")->check(CLI::Range(1, 100000));
+  sub.add_option("--max-spheres", args->max_spheres, "Never use more spheres than this")
+      ->check(CLI::Range(1, 100000));
   sub.add_option("--min-radius", args->min_radius,
                  "Smallest sphere radius: a length in mesh units (0.2) or a fraction of d_eq with the suffix "
                  "'deq' (0.05deq)");
-  sub.add_option("--seed", args->seed, "Random seed (same input and seed give the same clump)")->capture_default_str();
+  sub.add_option("--seed", args->seed, "Random seed (same input and seed give the same clump)")
+      ->capture_default_str();
   sub.add_option("--export", args->exports, "Comma-separated extra formats: csv, yade, liggghts, pfc, vtu")
       ->delimiter(',');
   sub.add_flag("--sweep", args->sweep, "Also run every generator over a range of sphere counts (CSV + SVG)");
   sub.add_option("--sweep-max", args->sweep_max, "Largest sphere cap of the sweep")
       ->check(CLI::Range(1, 2000))
       ->capture_default_str();
-  sub.add_flag("--wrap", args->wrap, "Rebuild a watertight surface (CGAL alpha wrap) for broken or open scans");
+  sub.add_flag("--wrap", args->wrap,
+               "Rebuild a watertight surface (CGAL alpha wrap) for broken or open scans");
   sub.add_option("--units", args->units, "The file's length unit (recorded in the output)")
       ->check(CLI::IsMember({"mm", "m"}));
-  sub.add_option("--scale", args->scale, "Multiply every coordinate by F after loading")->check(CLI::PositiveNumber);
+  sub.add_option("--scale", args->scale, "Multiply every coordinate by F after loading")
+      ->check(CLI::PositiveNumber);
   sub.add_option("--threads", args->threads, "Threads (0 = all cores)")->check(CLI::Range(0, 1024));
   sub.callback([args] { run(*args); });
 }

@@ -50,6 +50,8 @@ MasticConfig parseMastic(const JsonReader& r) {
     c.model = MasticModel::Burgers;
   else
     r.fail("model", "must be \"none\", \"linear\" or \"burgers\"");
+  if (c.model != MasticModel::None)
+    r.fail("model", "the \"" + model + "\" mastic contact law is not implemented yet; use \"none\"");
   c.normal_stiffness = r.positive("normal_stiffness", c.normal_stiffness);
   c.shear_stiffness = r.positive("shear_stiffness", c.shear_stiffness);
   c.maxwell_stiffness = r.positive("maxwell_stiffness", c.maxwell_stiffness);

@@ -6,6 +6,8 @@
 #include "clumpkit/dem/run.hpp"
 #include "clumpkit/dem/scene_json.hpp"
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -38,11 +40,13 @@ void runCommand(const RunArgs& args) {
     progress->update(step - first, "step " + std::to_string(step) + "/" + std::to_string(total));
   };
   const dem::RunResult result = dem::runScene(scene, options);
-  if (progress) progress->finish(result.failed ? "stopped" : "");
+  if (progress && !result.failed) progress->finish();
+  if (progress && result.failed && isatty(fileno(stderr))) std::fputc('\n', stderr);  // end the progress line
   if (result.failed)
     throw ExitCode{3, "run stopped: " + result.failure + " (outputs so far kept in " + args.output_dir + ")"};
   std::fprintf(stderr, "wrote %s (%lld steps, t = %.6g s)\n", args.output_dir.c_str(),
-               static_cast<long long>(result.steps_done), static_cast<double>(result.steps_done) * result.time_step);
+               static_cast<long long>(result.steps_done),
+               static_cast<double>(result.steps_done) * result.time_step);
 }
 
 }  // namespace
@@ -56,8 +60,9 @@ void setupRun(CLI::App& sub) {
       ->capture_default_str();
   sub.add_option("--threads", args->threads, "Threads (default: the scene's \"threads\", else 1)")
       ->check(CLI::PositiveNumber);
-  sub.add_option("--resume", args->resume,
-                 "Continue from a checkpoint written by an earlier run of the same scene (OUTDIR/checkpoint.bin)")
+  sub.add_option(
+         "--resume", args->resume,
+         "Continue from a checkpoint written by an earlier run of the same scene (OUTDIR/checkpoint.bin)")
       ->check(CLI::ExistingFile);
   sub.callback([args] { runCommand(*args); });
 }

@@ -19,11 +19,20 @@ std::string escape(const std::string& text) {
   std::string out;
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -87,7 +96,8 @@ struct Axis {
       }
     } else {
       const double step = niceStep(hi - lo);
-      for (double v = lo; v <= hi + 0.5 * step; v += step) out.push_back(std::fabs(v) < 1e-12 * step ? 0.0 : v);
+      for (double v = lo; v <= hi + 0.5 * step; v += step)
+        out.push_back(std::fabs(v) < 1e-12 * step ? 0.0 : v);
     }
     return out;
   }
@@ -115,8 +125,8 @@ std::string renderPlot(const std::vector<PlotSeries>& series, const PlotOptions&
   auto py = [&](double v) { return y0 + ph * (1.0 - ay.t(v)); };
 
   std::string out;
-  out += "<rect x=\"0\" y=\"" + std::to_string(top) + "\" width=\"" + std::to_string(o.width) + "\" height=\"" +
-         std::to_string(o.height) + "\" fill=\"white\"/>\n";
+  out += "<rect x=\"0\" y=\"" + std::to_string(top) + "\" width=\"" + std::to_string(o.width) +
+         "\" height=\"" + std::to_string(o.height) + "\" fill=\"white\"/>\n";
   out += "<text x=\"" + fmt(x0 + pw / 2) + "\" y=\"" + fmt(top + 24.0) +
          "\" text-anchor=\"middle\" font-size=\"16\" font-weight=\"bold\">" + escape(o.title) + "</text>\n";
   // Grid and ticks.
@@ -124,8 +134,8 @@ std::string renderPlot(const std::vector<PlotSeries>& series, const PlotOptions&
     const double x = px(v);
     out += "<line x1=\"" + fmt(x) + "\" y1=\"" + fmt(y0) + "\" x2=\"" + fmt(x) + "\" y2=\"" + fmt(y0 + ph) +
            "\" stroke=\"#e0e0e0\"/>\n";
-    out += "<text x=\"" + fmt(x) + "\" y=\"" + fmt(y0 + ph + 18) + "\" text-anchor=\"middle\" font-size=\"12\">" +
-           label(v) + "</text>\n";
+    out += "<text x=\"" + fmt(x) + "\" y=\"" + fmt(y0 + ph + 18) +
+           "\" text-anchor=\"middle\" font-size=\"12\">" + label(v) + "</text>\n";
   }
   for (double v : ay.ticks()) {
     const double y = py(v);
@@ -159,8 +169,8 @@ std::string renderPlot(const std::vector<PlotSeries>& series, const PlotOptions&
                    color + "\"/>\n";
     }
     if (!points.empty())
-      out += "<polyline fill=\"none\" stroke=\"" + std::string(color) + "\" stroke-width=\"2\" points=\"" + points +
-             "\"/>\n" + markers;
+      out += "<polyline fill=\"none\" stroke=\"" + std::string(color) + "\" stroke-width=\"2\" points=\"" +
+             points + "\"/>\n" + markers;
     const double ly = y0 + 14 + 20.0 * static_cast<double>(k);
     out += "<line x1=\"" + fmt(x0 + pw + 12) + "\" y1=\"" + fmt(ly - 4) + "\" x2=\"" + fmt(x0 + pw + 36) +
            "\" y2=\"" + fmt(ly - 4) + "\" stroke=\"" + color + "\" stroke-width=\"2\"/>\n";

@@ -12,18 +12,20 @@
 #include <chrono>
 #include <cmath>
 #include <map>
-#include <cstdio>
-#include <cstdlib>
 #include <sstream>
 
 namespace clumpkit::clump {
 
 const char* methodName(Method method) {
   switch (method) {
-    case Method::Cover: return "default";
-    case Method::Edt: return "edt";
-    case Method::Ferellec: return "ferellec";
-    case Method::Favier: return "favier";
+    case Method::Cover:
+      return "default";
+    case Method::Edt:
+      return "edt";
+    case Method::Ferellec:
+      return "ferellec";
+    case Method::Favier:
+      return "favier";
   }
   return "unknown";
 }
@@ -42,10 +44,14 @@ constexpr double kDefaultTargetIou = 0.9;
 
 int defaultCap(Method method) {
   switch (method) {
-    case Method::Cover: return 300;
-    case Method::Edt: return 400;
-    case Method::Ferellec: return 400;
-    case Method::Favier: return 60;
+    case Method::Cover:
+      return 300;
+    case Method::Edt:
+      return 400;
+    case Method::Ferellec:
+      return 400;
+    case Method::Favier:
+      return 60;
   }
   return 300;
 }
@@ -79,18 +85,22 @@ GenerateResult generate(const Mesh& mesh, const MassProperties& mesh_mass, const
   const detail::GeneratorInput input{mesh_mass, options, local, sdf, threads};
   const int cap = options.max_spheres > 0 ? options.max_spheres : defaultCap(options.method);
 
-  const bool trace = std::getenv("CLUMPKIT_TRACE") != nullptr;
-  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
-  if (trace) std::fprintf(stderr, "[generate] oracle built %.3f s\n", elapsed());
   std::unique_ptr<detail::SphereSource> source;
   switch (options.method) {
-    case Method::Cover: source = detail::makeCoverSource(input, cap); break;
-    case Method::Edt: source = detail::makeEdtSource(input, cap); break;
-    case Method::Ferellec: source = detail::makeFerellecSource(input, cap); break;
-    case Method::Favier: source = detail::makeFavierSource(input, cap); break;
+    case Method::Cover:
+      source = detail::makeCoverSource(input, cap);
+      break;
+    case Method::Edt:
+      source = detail::makeEdtSource(input, cap);
+      break;
+    case Method::Ferellec:
+      source = detail::makeFerellecSource(input, cap);
+      break;
+    case Method::Favier:
+      source = detail::makeFavierSource(input, cap);
+      break;
   }
 
-  if (trace) std::fprintf(stderr, "[generate] source ready %.3f s\n", elapsed());
   double target_iou = options.target_iou;
   const double target_hausdorff = options.target_hausdorff * mesh_mass.d_eq;
   if (target_iou <= 0 && target_hausdorff <= 0) target_iou = kDefaultTargetIou;
@@ -105,9 +115,6 @@ GenerateResult generate(const Mesh& mesh, const MassProperties& mesh_mass, const
     e.metrics = detail::measureLocal(local, sdf, mesh_mass, e.spheres, MeasureOptions{}, threads);
     e.meets = !e.spheres.empty() && (target_iou <= 0 || e.metrics.iou >= target_iou) &&
               (target_hausdorff <= 0 || e.metrics.hausdorff <= target_hausdorff);
-    if (trace)
-      std::fprintf(stderr, "[generate] measured n=%d iou=%.4f hausdorff=%.4f d_eq at %.3f s\n", n, e.metrics.iou,
-                   e.metrics.hausdorff / mesh_mass.d_eq, elapsed());
     return evaluated.emplace(n, std::move(e)).first->second;
   };
   // A generator's own grid estimate, corrected by the gap seen at the last measured count, rules a count
@@ -115,7 +122,6 @@ GenerateResult generate(const Mesh& mesh, const MassProperties& mesh_mass, const
   double estimate_bias = 0.0, estimate_margin = 0.01;
   auto passes = [&](int n) {
     const double estimate = target_iou > 0 ? source->estimateIou(n) : -1.0;
-    if (trace && estimate >= 0) std::fprintf(stderr, "[generate] estimate n=%d iou=%.4f at %.3f s\n", n, estimate, elapsed());
     if (estimate >= 0 && estimate - estimate_bias < target_iou - estimate_margin) return false;
     const Evaluation& e = evaluate(n);
     if (estimate >= 0) {
@@ -164,7 +170,8 @@ GenerateResult generate(const Mesh& mesh, const MassProperties& mesh_mass, const
                                        : std::string(methodName(options.method)) + " produced only " +
                                              std::to_string(available) + " spheres")
         << " before meeting every target: achieved IoU " << chosen->metrics.iou << ", Hausdorff "
-        << chosen->metrics.hausdorff / mesh_mass.d_eq << " d_eq with " << chosen->spheres.size() << " spheres";
+        << chosen->metrics.hausdorff / mesh_mass.d_eq << " d_eq with " << chosen->spheres.size()
+        << " spheres";
       if (target_iou > 0) w << " (target IoU " << target_iou << ")";
       if (target_hausdorff > 0) w << " (target Hausdorff " << options.target_hausdorff << " d_eq)";
     } else {

@@ -28,7 +28,7 @@ namespace fs = std::filesystem;
 namespace {
 
 class Sha256 {
-public:
+ public:
   void update(const unsigned char* data, std::size_t n) {
     for (std::size_t i = 0; i < n; ++i) {
       block_[used_++] = data[i];
@@ -57,7 +57,7 @@ public:
     return out;
   }
 
-private:
+ private:
   static std::uint32_t rotr(std::uint32_t x, int n) { return (x >> n) | (x << (32 - n)); }
 
   void compress() {
@@ -109,7 +109,8 @@ std::string sha256File(const std::string& path) {
   while (in) {
     in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
     const std::streamsize got = in.gcount();
-    if (got > 0) sha.update(reinterpret_cast<const unsigned char*>(buffer.data()), static_cast<std::size_t>(got));
+    if (got > 0)
+      sha.update(reinterpret_cast<const unsigned char*>(buffer.data()), static_cast<std::size_t>(got));
   }
   if (in.bad()) throw Error(path + ": read error");
   return sha.hexDigest();
@@ -139,7 +140,9 @@ std::string num(double v) {
 
 std::string quoted(const std::string& s) { return nlohmann::json(s).dump(); }
 
-std::string vec3(const Eigen::Vector3d& v) { return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]"; }
+std::string vec3(const Eigen::Vector3d& v) {
+  return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]";
+}
 
 std::string rows3(const Eigen::Matrix3d& m, const std::string& indent) {
   std::string out = "[";
@@ -157,7 +160,8 @@ std::string massJson(const MassProperties& mp, const std::string& indent) {
   out += in2 + "\"inertia_per_density\": " + rows3(mp.inertia, in2 + std::string(23, ' ')) + ",\n";
   out += in2 + "\"principal_moments_per_density\": " + vec3(mp.principal_moments) + ",\n";
   // One axis per row, in the order of the moments (the transpose of the column matrix in memory).
-  out += in2 + "\"principal_axes\": " + rows3(mp.principal_axes.transpose(), in2 + std::string(18, ' ')) + "\n";
+  out +=
+      in2 + "\"principal_axes\": " + rows3(mp.principal_axes.transpose(), in2 + std::string(18, ' ')) + "\n";
   return out + indent + "}";
 }
 
@@ -175,22 +179,24 @@ std::string clumpJsonText(const ClumpTemplate& clump) {
   const Metrics& m = clump.metrics;
   std::string out = "{\n";
   out += "  \"format\": \"clumpkit-clump\",\n  \"version\": 1,\n";
-  out += "  \"source\": {\"file\": " + quoted(clump.source_file) + ", \"sha256\": " + quoted(clump.source_sha256) +
-         ", \"units\": " + quoted(clump.units) + "},\n";
+  out += "  \"source\": {\"file\": " + quoted(clump.source_file) +
+         ", \"sha256\": " + quoted(clump.source_sha256) + ", \"units\": " + quoted(clump.units) + "},\n";
   out += "  \"mass_properties\": " + massJson(clump.mass, "  ") + ",\n";
   out += "  \"spheres\": [";
   for (std::size_t i = 0; i < clump.spheres.size(); ++i) {
     const Sphere& s = clump.spheres[i];
-    out += std::string(i ? "," : "") + "\n    {\"center\": " + vec3(s.center) + ", \"radius\": " + num(s.radius) + "}";
+    out += std::string(i ? "," : "") + "\n    {\"center\": " + vec3(s.center) +
+           ", \"radius\": " + num(s.radius) + "}";
   }
   out += clump.spheres.empty() ? "],\n" : "\n  ],\n";
   out += "  \"metrics\": {\"iou\": " + num(m.iou) + ", \"volume_ratio\": " + num(m.volume_ratio) +
          ", \"hausdorff\": " + num(m.hausdorff) + ", \"mean_distance\": " + num(m.mean_distance) +
          ",\n              \"d_eq\": " + num(m.d_eq) + ", \"inertia_error\": " + num(m.inertia_error) +
          ", \"axis_angle_deg\": " + num(m.axis_angle_deg) + ", \"min_radius\": " + num(m.min_radius) +
-         ",\n              \"n_spheres\": " + std::to_string(m.n_spheres) + ", \"seconds\": " + num(m.seconds) +
-         "},\n";
-  if (m.union_mass.volume > 0.0) out += "  \"union_mass_properties\": " + massJson(m.union_mass, "  ") + ",\n";
+         ",\n              \"n_spheres\": " + std::to_string(m.n_spheres) +
+         ", \"seconds\": " + num(m.seconds) + "},\n";
+  if (m.union_mass.volume > 0.0)
+    out += "  \"union_mass_properties\": " + massJson(m.union_mass, "  ") + ",\n";
   out += "  \"generator\": {\"method\": " + quoted(clump.method) + ", \"options\": " + options.dump() +
          ", \"seed\": " + std::to_string(clump.seed) + "}\n}\n";
   return out;
@@ -206,7 +212,7 @@ namespace {
 using nlohmann::json;
 
 class Reader {
-public:
+ public:
   explicit Reader(std::string file) : file_(std::move(file)) {}
 
   [[noreturn]] void fail(const std::string& field, const std::string& problem) const {
@@ -235,7 +241,8 @@ public:
     if (!std::isfinite(d)) fail(field, "must be finite");
     return d;
   }
-  double number(const json& object, const std::string& parent, const char* key, bool allow_null = false) const {
+  double number(const json& object, const std::string& parent, const char* key,
+                bool allow_null = false) const {
     return number(member(object, parent, key), join(parent, key), allow_null);
   }
 
@@ -259,9 +266,10 @@ public:
     if (!(mp.volume > 0)) fail(field + ".volume", "must be positive");
     mp.centroid = vector3(member(object, field, "centroid"), field + ".centroid");
     mp.inertia = matrix3(member(object, field, "inertia_per_density"), field + ".inertia_per_density");
-    mp.principal_moments =
-        vector3(member(object, field, "principal_moments_per_density"), field + ".principal_moments_per_density");
-    mp.principal_axes = matrix3(member(object, field, "principal_axes"), field + ".principal_axes").transpose();
+    mp.principal_moments = vector3(member(object, field, "principal_moments_per_density"),
+                                   field + ".principal_moments_per_density");
+    mp.principal_axes =
+        matrix3(member(object, field, "principal_axes"), field + ".principal_axes").transpose();
     mp.d_eq = std::cbrt(6.0 * mp.volume / 3.14159265358979323846);
     return mp;
   }
@@ -270,7 +278,7 @@ public:
     return parent.empty() ? std::string(key) : parent + "." + key;
   }
 
-private:
+ private:
   std::string file_;
 };
 
@@ -288,7 +296,8 @@ ClumpTemplate readClumpJson(const std::string& path) {
     throw Error(path + ": not valid JSON: " + e.what());
   }
   const Reader r(path);
-  if (!doc.is_object()) throw Error(path + ": not a clumpkit-clump file (the top level is not a JSON object)");
+  if (!doc.is_object())
+    throw Error(path + ": not a clumpkit-clump file (the top level is not a JSON object)");
   if (r.string(doc, "", "format") != "clumpkit-clump")
     r.fail("format", "must be \"clumpkit-clump\" (this is not a clumpkit clump template)");
   const json& version = r.member(doc, "", "version");
@@ -362,14 +371,16 @@ std::string commentBlock(const ClumpTemplate& clump, const std::string& prefix) 
   for (char& c : source)
     if (c == '\n' || c == '\r') c = ' ';  // a comment must stay on one line
   std::string out;
-  out += prefix + "clumpkit clump template from " + source + " (units: " +
-         (clump.units.empty() ? "as in the file" : clump.units) + ", method " + clump.method + ")\n";
+  out += prefix + "clumpkit clump template from " + source +
+         " (units: " + (clump.units.empty() ? "as in the file" : clump.units) + ", method " + clump.method +
+         ")\n";
   out += prefix + "spheres: " + std::to_string(clump.spheres.size()) + "; coordinates in the mesh frame\n";
   out += prefix + "mesh volume: " + num(mp.volume) + "\n";
   out += prefix + "mesh centroid: " + num(mp.centroid.x()) + " " + num(mp.centroid.y()) + " " +
          num(mp.centroid.z()) + "\n";
-  out += prefix + "inertia per unit density about the centroid (Ixx Ixy Ixz Iyy Iyz Izz): " + num(I(0, 0)) + " " +
-         num(I(0, 1)) + " " + num(I(0, 2)) + " " + num(I(1, 1)) + " " + num(I(1, 2)) + " " + num(I(2, 2)) + "\n";
+  out += prefix + "inertia per unit density about the centroid (Ixx Ixy Ixz Iyy Iyz Izz): " + num(I(0, 0)) +
+         " " + num(I(0, 1)) + " " + num(I(0, 2)) + " " + num(I(1, 1)) + " " + num(I(1, 2)) + " " +
+         num(I(2, 2)) + "\n";
   out += prefix + "principal moments per unit density: " + num(mp.principal_moments.x()) + " " +
          num(mp.principal_moments.y()) + " " + num(mp.principal_moments.z()) + "\n";
   out += prefix + "(mass = density * volume; inertia = density * the values above)\n";
@@ -386,10 +397,14 @@ std::string pfcName(const std::string& base) {
 std::string vtuSpheres(const Spheres& spheres) {
   std::string out;
   const std::size_t n = spheres.size();
-  out += "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\">\n";
+  out +=
+      "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" "
+      "byte_order=\"LittleEndian\">\n";
   out += "  <UnstructuredGrid>\n    <Piece NumberOfPoints=\"" + std::to_string(n) + "\" NumberOfCells=\"" +
          std::to_string(n) + "\">\n";
-  out += "      <PointData Scalars=\"radius\">\n        <DataArray type=\"Float64\" Name=\"radius\" format=\"ascii\">\n";
+  out +=
+      "      <PointData Scalars=\"radius\">\n        <DataArray type=\"Float64\" Name=\"radius\" "
+      "format=\"ascii\">\n";
   for (const auto& s : spheres) out += "          " + num(s.radius) + "\n";
   out += "        </DataArray>\n        <DataArray type=\"Float64\" Name=\"diameter\" format=\"ascii\">\n";
   for (const auto& s : spheres) out += "          " + num(2.0 * s.radius) + "\n";
@@ -411,7 +426,9 @@ std::string vtuSpheres(const Spheres& spheres) {
 std::string vtuMesh(const Mesh& mesh) {
   std::string out;
   const auto nv = mesh.V.rows(), nf = mesh.F.rows();
-  out += "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\">\n";
+  out +=
+      "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" "
+      "byte_order=\"LittleEndian\">\n";
   out += "  <UnstructuredGrid>\n    <Piece NumberOfPoints=\"" + std::to_string(nv) + "\" NumberOfCells=\"" +
          std::to_string(nf) + "\">\n";
   out += "      <Points>\n        <DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
@@ -434,11 +451,16 @@ std::string vtuMesh(const Mesh& mesh) {
 
 const char* exportFormatName(ExportFormat format) {
   switch (format) {
-    case ExportFormat::Csv: return "csv";
-    case ExportFormat::Yade: return "yade";
-    case ExportFormat::Liggghts: return "liggghts";
-    case ExportFormat::Pfc: return "pfc";
-    case ExportFormat::Vtu: return "vtu";
+    case ExportFormat::Csv:
+      return "csv";
+    case ExportFormat::Yade:
+      return "yade";
+    case ExportFormat::Liggghts:
+      return "liggghts";
+    case ExportFormat::Pfc:
+      return "pfc";
+    case ExportFormat::Vtu:
+      return "vtu";
   }
   return "?";
 }
@@ -458,7 +480,8 @@ std::vector<std::string> exportClump(const ClumpTemplate& clump, const Mesh& mes
     case ExportFormat::Csv: {
       std::string out = "x,y,z,r\n";
       for (const auto& s : clump.spheres)
-        out += num(s.center.x()) + "," + num(s.center.y()) + "," + num(s.center.z()) + "," + num(s.radius) + "\n";
+        out += num(s.center.x()) + "," + num(s.center.y()) + "," + num(s.center.z()) + "," + num(s.radius) +
+               "\n";
       written.push_back(base + ".csv");
       writeFileAtomically(written.back(), out);
       break;
@@ -466,22 +489,27 @@ std::vector<std::string> exportClump(const ClumpTemplate& clump, const Mesh& mes
     case ExportFormat::Yade: {
       // yade.ymport.textClumps: '#' lines are skipped, then "x y z r clumpId" per sphere (no blank lines).
       std::string out = "#format x_y_z_r_clumpId\n" + commentBlock(clump, "# ");
-      out += "# load with: yade.ymport.textClumps('" + fs::path(base + ".yade.txt").filename().string() + "')\n";
+      out +=
+          "# load with: yade.ymport.textClumps('" + fs::path(base + ".yade.txt").filename().string() + "')\n";
       for (const auto& s : clump.spheres) out += spaced(s) + " 0\n";
       written.push_back(base + ".yade.txt");
       writeFileAtomically(written.back(), out);
       break;
     }
     case ExportFormat::Liggghts: {
-      // fix particletemplate/multisphere ... spheres file NAME scale 1.0: one "x y z r" per line, '#' comments.
+      // fix particletemplate/multisphere ... spheres file NAME scale 1.0: one "x y z r" per line, '#'
+      // comments.
       const std::string file = fs::path(base + ".liggghts.txt").filename().string();
       const Eigen::Matrix3d& I = clump.mass.inertia;
       std::string out = commentBlock(clump, "# ");
-      out += "# usage: fix pts1 all particletemplate/multisphere 15485863 atom_type 1 density constant RHO nspheres " +
-             std::to_string(clump.spheres.size()) + " ntry 1000000 spheres file " + file +
-             " scale 1.0 type 1 mass (RHO*" + num(clump.mass.volume) + ") inertia_tensor (RHO*each of) " +
-             num(I(0, 0)) + " " + num(I(0, 1)) + " " + num(I(0, 2)) + " " + num(I(1, 1)) + " " + num(I(1, 2)) + " " +
-             num(I(2, 2)) + "\n";
+      out +=
+          "# usage: fix pts1 all particletemplate/multisphere 15485863 atom_type 1 density constant RHO "
+          "nspheres " +
+          std::to_string(clump.spheres.size()) + " ntry 1000000 spheres file " + file +
+          " scale 1.0 type 1 mass M inertia_tensor Ixx Ixy Ixz Iyy Iyz Izz use_density\n";
+      out += "# with M = RHO * " + num(clump.mass.volume) + " and Ixx Ixy Ixz Iyy Iyz Izz = RHO * (" +
+             num(I(0, 0)) + " " + num(I(0, 1)) + " " + num(I(0, 2)) + " " + num(I(1, 1)) + " " +
+             num(I(1, 2)) + " " + num(I(2, 2)) + ")\n";
       for (const auto& s : clump.spheres) out += spaced(s) + "\n";
       written.push_back(base + ".liggghts.txt");
       writeFileAtomically(written.back(), out);
@@ -500,8 +528,8 @@ std::vector<std::string> exportClump(const ClumpTemplate& clump, const Mesh& mes
         out += "        " + num(s.radius) + " (" + num(s.center.x()) + "," + num(s.center.y()) + "," +
                num(s.center.z()) + ") ...\n";
       out += "    volume " + num(mp.volume) + " ...\n";
-      out += "    inertia " + num(I(0, 0)) + " " + num(I(1, 1)) + " " + num(I(2, 2)) + " " + num(I(0, 1)) + " " +
-             num(I(0, 2)) + " " + num(I(1, 2)) + " ...\n";
+      out += "    inertia " + num(I(0, 0)) + " " + num(I(1, 1)) + " " + num(I(2, 2)) + " " + num(I(0, 1)) +
+             " " + num(I(0, 2)) + " " + num(I(1, 2)) + " ...\n";
       out += "    position-centroid (" + num(mp.centroid.x()) + "," + num(mp.centroid.y()) + "," +
              num(mp.centroid.z()) + ")\n";
       written.push_back(base + ".p3dat");

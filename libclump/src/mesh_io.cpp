@@ -36,12 +36,13 @@ namespace {
 struct Soup {
   std::vector<std::array<double, 3>> points;
   std::vector<std::array<std::int64_t, 3>> triangles;  // may be out of range until validated
-  std::string units;                                    // from a "units" comment written by clumpkit
+  std::string units;                                   // from a "units" comment written by clumpkit
 };
 
 /// Fan-triangulates one polygon (corners in file order).
 void addPolygon(Soup& soup, const std::vector<std::int64_t>& corners) {
-  for (size_t k = 1; k + 1 < corners.size(); ++k) soup.triangles.push_back({corners[0], corners[k], corners[k + 1]});
+  for (size_t k = 1; k + 1 < corners.size(); ++k)
+    soup.triangles.push_back({corners[0], corners[k], corners[k + 1]});
 }
 
 std::string lowerExtension(const std::string& path) {
@@ -124,11 +125,12 @@ std::vector<std::string_view> splitWords(std::string_view line) {
 
 /// Reads whitespace-separated tokens and counts lines (LF, CRLF or CR) for error messages.
 class TokenScanner {
-public:
+ public:
   TokenScanner(std::string_view text, size_t line) : text_(text), line_(line) {}
   bool next(std::string_view& token) {
     while (pos_ < text_.size() && std::isspace(static_cast<unsigned char>(text_[pos_]))) {
-      if (text_[pos_] == '\n' || (text_[pos_] == '\r' && (pos_ + 1 >= text_.size() || text_[pos_ + 1] != '\n')))
+      if (text_[pos_] == '\n' ||
+          (text_[pos_] == '\r' && (pos_ + 1 >= text_.size() || text_[pos_ + 1] != '\n')))
         ++line_;
       ++pos_;
     }
@@ -140,7 +142,7 @@ public:
   }
   size_t line() const { return line_; }
 
-private:
+ private:
   std::string_view text_;
   size_t pos_ = 0;
   size_t line_;
@@ -149,7 +151,8 @@ private:
 /// Recognises the "units X" comment clumpkit writes into the files it produces.
 void readUnitsComment(std::string_view comment, Soup& soup) {
   const auto words = splitWords(comment);
-  if (words.size() == 2 && words[0] == "units" && (words[1] == "m" || words[1] == "mm")) soup.units = words[1];
+  if (words.size() == 2 && words[0] == "units" && (words[1] == "m" || words[1] == "mm"))
+    soup.units = words[1];
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -176,13 +179,17 @@ bool plyTypeFromName(std::string_view name, PlyType& type) {
 size_t plyTypeSize(PlyType type) {
   switch (type) {
     case PlyType::Int8:
-    case PlyType::UInt8: return 1;
+    case PlyType::UInt8:
+      return 1;
     case PlyType::Int16:
-    case PlyType::UInt16: return 2;
+    case PlyType::UInt16:
+      return 2;
     case PlyType::Int32:
     case PlyType::UInt32:
-    case PlyType::Float32: return 4;
-    case PlyType::Float64: return 8;
+    case PlyType::Float32:
+      return 4;
+    case PlyType::Float64:
+      return 8;
   }
   return 0;
 }
@@ -206,8 +213,9 @@ enum class PlyFormat { Ascii, BinaryLittle, BinaryBig };
 
 /// Reads binary values with bounds checks; `where` describes the position for a truncation message.
 class BinaryReader {
-public:
-  BinaryReader(std::string_view data, size_t pos, bool big_endian) : data_(data), pos_(pos), big_(big_endian) {}
+ public:
+  BinaryReader(std::string_view data, size_t pos, bool big_endian)
+      : data_(data), pos_(pos), big_(big_endian) {}
   bool read(PlyType type, double& value) {
     const size_t n = plyTypeSize(type);
     if (pos_ + n > data_.size()) return false;
@@ -216,20 +224,36 @@ public:
     pos_ += n;
     if (big_ != hostIsBigEndian()) std::reverse(bytes, bytes + n);
     switch (type) {
-      case PlyType::Int8: value = static_cast<std::int8_t>(bytes[0]); break;
-      case PlyType::UInt8: value = bytes[0]; break;
-      case PlyType::Int16: value = load<std::int16_t>(bytes); break;
-      case PlyType::UInt16: value = load<std::uint16_t>(bytes); break;
-      case PlyType::Int32: value = load<std::int32_t>(bytes); break;
-      case PlyType::UInt32: value = load<std::uint32_t>(bytes); break;
-      case PlyType::Float32: value = load<float>(bytes); break;
-      case PlyType::Float64: value = load<double>(bytes); break;
+      case PlyType::Int8:
+        value = static_cast<std::int8_t>(bytes[0]);
+        break;
+      case PlyType::UInt8:
+        value = bytes[0];
+        break;
+      case PlyType::Int16:
+        value = load<std::int16_t>(bytes);
+        break;
+      case PlyType::UInt16:
+        value = load<std::uint16_t>(bytes);
+        break;
+      case PlyType::Int32:
+        value = load<std::int32_t>(bytes);
+        break;
+      case PlyType::UInt32:
+        value = load<std::uint32_t>(bytes);
+        break;
+      case PlyType::Float32:
+        value = load<float>(bytes);
+        break;
+      case PlyType::Float64:
+        value = load<double>(bytes);
+        break;
     }
     return true;
   }
   size_t position() const { return pos_; }
 
-private:
+ private:
   template <typename T>
   static T load(const unsigned char* bytes) {
     T value;
@@ -284,10 +308,14 @@ Soup readPly(const std::string& path, const std::string& data) {
     }
     if (words[0] == "format") {
       if (words.size() < 2) fail("format without a value");
-      if (words[1] == "ascii") format = PlyFormat::Ascii;
-      else if (words[1] == "binary_little_endian") format = PlyFormat::BinaryLittle;
-      else if (words[1] == "binary_big_endian") format = PlyFormat::BinaryBig;
-      else fail("unknown format '" + std::string(words[1]) + "'");
+      if (words[1] == "ascii")
+        format = PlyFormat::Ascii;
+      else if (words[1] == "binary_little_endian")
+        format = PlyFormat::BinaryLittle;
+      else if (words[1] == "binary_big_endian")
+        format = PlyFormat::BinaryBig;
+      else
+        fail("unknown format '" + std::string(words[1]) + "'");
       have_format = true;
     } else if (words[0] == "comment") {
       readUnitsComment(line.substr(line.find("comment") + 7), soup);
@@ -304,10 +332,12 @@ Soup readPly(const std::string& path, const std::string& data) {
         property.is_list = true;
         if (!plyTypeFromName(words[2], property.count_type) || !plyTypeIsInteger(property.count_type))
           fail("bad list count type '" + std::string(words[2]) + "'");
-        if (!plyTypeFromName(words[3], property.type)) fail("bad list item type '" + std::string(words[3]) + "'");
+        if (!plyTypeFromName(words[3], property.type))
+          fail("bad list item type '" + std::string(words[3]) + "'");
         property.name = words[4];
       } else if (words.size() == 3) {
-        if (!plyTypeFromName(words[1], property.type)) fail("unknown property type '" + std::string(words[1]) + "'");
+        if (!plyTypeFromName(words[1], property.type))
+          fail("unknown property type '" + std::string(words[1]) + "'");
         property.name = words[2];
       } else {
         fail("expected 'property TYPE NAME' or 'property list COUNT_TYPE ITEM_TYPE NAME'");
@@ -318,7 +348,8 @@ Soup readPly(const std::string& path, const std::string& data) {
     }
     pos = next;
   }
-  if (body == std::string::npos) throw Error(path + ": PLY header has no end_header line (truncated or not a PLY)");
+  if (body == std::string::npos)
+    throw Error(path + ": PLY header has no end_header line (truncated or not a PLY)");
   if (!have_format) throw Error(path + ": PLY header has no format line");
 
   const PlyElement* vertex_element = nullptr;
@@ -332,7 +363,8 @@ Soup readPly(const std::string& path, const std::string& data) {
   for (size_t p = 0; p < vertex_element->properties.size(); ++p) {
     const auto& property = vertex_element->properties[p];
     for (int axis = 0; axis < 3; ++axis)
-      if (!property.is_list && property.name == std::string(1, static_cast<char>('x' + axis))) xyz[axis] = int(p);
+      if (!property.is_list && property.name == std::string(1, static_cast<char>('x' + axis)))
+        xyz[axis] = int(p);
   }
   if (xyz[0] < 0 || xyz[1] < 0 || xyz[2] < 0) throw Error(path + ": PLY vertex element lacks x, y or z");
   int index_property = -1;
@@ -397,7 +429,8 @@ Soup readPly(const std::string& path, const std::string& data) {
             addPolygon(soup, corners);
           }
         }
-        if (&element == vertex_element) soup.points.push_back({values[xyz[0]], values[xyz[1]], values[xyz[2]]});
+        if (&element == vertex_element)
+          soup.points.push_back({values[xyz[0]], values[xyz[1]], values[xyz[2]]});
       }
     }
   } else {
@@ -413,8 +446,8 @@ Soup readPly(const std::string& path, const std::string& data) {
         if (double(reader.position()) + needed > double(data.size()))
           throw Error(path + ": truncated: binary PLY element '" + element.name + "' needs " +
                       std::to_string(item_size * element.count) + " bytes from offset " +
-                      std::to_string(reader.position()) + ", but the file has " + std::to_string(data.size()) +
-                      " bytes");
+                      std::to_string(reader.position()) + ", but the file has " +
+                      std::to_string(data.size()) + " bytes");
       }
       for (std::uint64_t item = 0; item < element.count; ++item) {
         auto truncated = [&] {
@@ -447,7 +480,8 @@ Soup readPly(const std::string& path, const std::string& data) {
             addPolygon(soup, corners);
           }
         }
-        if (&element == vertex_element) soup.points.push_back({values[xyz[0]], values[xyz[1]], values[xyz[2]]});
+        if (&element == vertex_element)
+          soup.points.push_back({values[xyz[0]], values[xyz[1]], values[xyz[2]]});
       }
     }
   }
@@ -472,7 +506,8 @@ Soup readObj(const std::string& path, const std::string& data) {
       if (words.size() < 4) fail("a vertex needs three coordinates");
       std::array<double, 3> p{};
       for (int k = 0; k < 3; ++k)
-        if (!parseDouble(words[k + 1], p[k])) fail("cannot read coordinate '" + std::string(words[k + 1]) + "'");
+        if (!parseDouble(words[k + 1], p[k]))
+          fail("cannot read coordinate '" + std::string(words[k + 1]) + "'");
       soup.points.push_back(p);
     } else if (words[0] == "f") {
       if (words.size() < 4) fail("a face needs at least three vertices");
@@ -484,7 +519,8 @@ Soup readObj(const std::string& path, const std::string& data) {
           fail("bad vertex reference '" + std::string(words[k]) + "'");
         // 1-based; negative counts back from the vertices read so far.
         corners.push_back(index > 0 ? index - 1 : std::int64_t(soup.points.size()) + index);
-        if (corners.back() < 0) fail("vertex reference '" + std::string(words[k]) + "' points before the first vertex");
+        if (corners.back() < 0)
+          fail("vertex reference '" + std::string(words[k]) + "' points before the first vertex");
       }
       addPolygon(soup, corners);
     } else if (words[0] == "#") {
@@ -543,7 +579,8 @@ Soup readOff(const std::string& path, const std::string& data) {
   for (std::int64_t i = 0; i < nv; ++i, ++at) {
     const auto& [line_number, words] = lines[at];
     std::array<double, 3> p{};
-    if (words.size() < 3) throw Error(path + ": OFF line " + std::to_string(line_number) + ": vertex needs x y z");
+    if (words.size() < 3)
+      throw Error(path + ": OFF line " + std::to_string(line_number) + ": vertex needs x y z");
     for (int k = 0; k < 3; ++k)
       if (!parseDouble(words[k], p[k]))
         throw Error(path + ": OFF line " + std::to_string(line_number) + ": cannot read coordinate '" +
@@ -562,7 +599,8 @@ Soup readOff(const std::string& path, const std::string& data) {
     corners.clear();
     for (std::int64_t k = 0; k < count; ++k) {
       std::int64_t index = 0;
-      if (!parseInteger(words[k + 1], index)) fail("cannot read vertex index '" + std::string(words[k + 1]) + "'");
+      if (!parseInteger(words[k + 1], index))
+        fail("cannot read vertex index '" + std::string(words[k + 1]) + "'");
       corners.push_back(index);
     }
     addPolygon(soup, corners);
@@ -595,7 +633,8 @@ Soup readAsciiStl(const std::string& path, const std::string& data) {
       if (words.size() < 4) fail("vertex needs x y z");
       std::array<double, 3> p{};
       for (int k = 0; k < 3; ++k)
-        if (!parseDouble(words[k + 1], p[k])) fail("cannot read coordinate '" + std::string(words[k + 1]) + "'");
+        if (!parseDouble(words[k + 1], p[k]))
+          fail("cannot read coordinate '" + std::string(words[k + 1]) + "'");
       // Binary STL is float32, but decimal text may carry more digits (ours does): all are kept.
       loop.push_back(std::int64_t(soup.points.size()));
       soup.points.push_back(p);
@@ -617,7 +656,8 @@ Soup readStl(const std::string& path, const std::string& data) {
   if (data.size() >= 84) {
     std::uint32_t n = 0;
     const auto* b = reinterpret_cast<const unsigned char*>(data.data() + 80);
-    n = std::uint32_t(b[0]) | std::uint32_t(b[1]) << 8 | std::uint32_t(b[2]) << 16 | std::uint32_t(b[3]) << 24;
+    n = std::uint32_t(b[0]) | std::uint32_t(b[1]) << 8 | std::uint32_t(b[2]) << 16 |
+        std::uint32_t(b[3]) << 24;
     const std::uint64_t expected = 84 + 50 * std::uint64_t(n);
     if (data.size() == expected) {
       Soup soup;
@@ -651,8 +691,9 @@ Soup readStl(const std::string& path, const std::string& data) {
     const bool solid = first != std::string::npos && data.compare(first, 5, "solid") == 0;
     if (!solid || hasBinaryBytes(data))
       throw Error(path + ": " + (data.size() < expected ? "truncated" : "corrupt") +
-                  ": binary STL header says " + std::to_string(n) + " triangles (" + std::to_string(expected) +
-                  " bytes) but the file has " + std::to_string(data.size()) + " bytes");
+                  ": binary STL header says " + std::to_string(n) + " triangles (" +
+                  std::to_string(expected) + " bytes) but the file has " + std::to_string(data.size()) +
+                  " bytes");
     return readAsciiStl(path, data);
   }
   const size_t first = data.find_first_not_of(" \t\r\n");
@@ -689,7 +730,8 @@ Soup readWithAssimp(const std::string& path) {
 
 Mesh validatedMesh(const std::string& path, const Soup& soup) {
   if (soup.triangles.empty())
-    throw Error(path + (soup.points.empty() ? ": no vertices and no faces (not a mesh)" : ": mesh has no faces"));
+    throw Error(path +
+                (soup.points.empty() ? ": no vertices and no faces (not a mesh)" : ": mesh has no faces"));
   Mesh mesh;
   mesh.V.resize(Eigen::Index(soup.points.size()), 3);
   for (size_t i = 0; i < soup.points.size(); ++i) {
@@ -742,7 +784,8 @@ void appendLittleEndian(std::string& out, T value) {
 }
 
 Eigen::Vector3d faceNormal(const Mesh& mesh, Eigen::Index f) {
-  const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
+  const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)),
+                        c = mesh.V.row(mesh.F(f, 2));
   const Eigen::Vector3d n = (b - a).cross(c - a);
   const double length = n.norm();
   return length > 0 ? Eigen::Vector3d(n / length) : Eigen::Vector3d::Zero();
@@ -890,10 +933,14 @@ Mesh loadMesh(const std::string& path, const LoadOptions& options) {
   Soup soup;
   if (ext == ".ply" || ext == ".obj" || ext == ".off" || ext == ".stl") {
     const std::string data = readWholeFile(path);
-    if (ext == ".ply") soup = readPly(path, data);
-    else if (ext == ".obj") soup = readObj(path, data);
-    else if (ext == ".off") soup = readOff(path, data);
-    else soup = readStl(path, data);
+    if (ext == ".ply")
+      soup = readPly(path, data);
+    else if (ext == ".obj")
+      soup = readObj(path, data);
+    else if (ext == ".off")
+      soup = readOff(path, data);
+    else
+      soup = readStl(path, data);
   } else {
     readWholeFile(path);  // the same missing/empty messages as for our own formats
     soup = readWithAssimp(path);
@@ -917,11 +964,16 @@ void writeMesh(const Mesh& mesh, const std::string& path, const WriteOptions& op
         throw Error(path + ": not written: face " + std::to_string(f) + " refers to a missing vertex");
   const std::string ext = lowerExtension(path);
   std::string content;
-  if (ext == ".stl") content = stlText(mesh, options.ascii);
-  else if (ext == ".obj") content = objText(mesh);
-  else if (ext == ".ply") content = plyText(mesh, options.ascii);
-  else if (ext == ".off") content = offText(mesh);
-  else throw Error(path + ": cannot write mesh format '" + ext + "' (use .stl, .obj, .ply or .off)");
+  if (ext == ".stl")
+    content = stlText(mesh, options.ascii);
+  else if (ext == ".obj")
+    content = objText(mesh);
+  else if (ext == ".ply")
+    content = plyText(mesh, options.ascii);
+  else if (ext == ".off")
+    content = offText(mesh);
+  else
+    throw Error(path + ": cannot write mesh format '" + ext + "' (use .stl, .obj, .ply or .off)");
   detail::writeFileAtomically(path, content);
 }
 

@@ -30,7 +30,8 @@ using Faces = std::vector<Triangle>;
 
 Faces facesOf(const Mesh& mesh) {
   Faces faces(size_t(mesh.F.rows()));
-  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) faces[size_t(f)] = {mesh.F(f, 0), mesh.F(f, 1), mesh.F(f, 2)};
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
+    faces[size_t(f)] = {mesh.F(f, 0), mesh.F(f, 1), mesh.F(f, 2)};
   return faces;
 }
 
@@ -58,7 +59,7 @@ std::string plural(size_t n, const std::string& word, const std::string& words =
 bool repeatsVertex(const Triangle& t) { return t[0] == t[1] || t[1] == t[2] || t[0] == t[2]; }
 
 class UnionFind {
-public:
+ public:
   explicit UnionFind(size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), 0); }
   int find(int i) {
     while (parent_[size_t(i)] != i) {
@@ -73,7 +74,7 @@ public:
     if (a != b) parent_[size_t(std::max(a, b))] = std::min(a, b);  // smallest index as root: deterministic
   }
 
-private:
+ private:
   std::vector<int> parent_;
 };
 
@@ -224,8 +225,10 @@ bool facesIntersect(const std::vector<Point3>& p, const Triangle& f, const Trian
     // Across a shared edge they overlap only if coplanar with the third corners on the same side.
     int u = -1, w = -1, pf = -1, qg = -1;
     for (int i = 0; i < 3; ++i) {
-      if (!f_shared[i]) pf = f[size_t(i)];
-      else (u < 0 ? u : w) = f[size_t(i)];
+      if (!f_shared[i])
+        pf = f[size_t(i)];
+      else
+        (u < 0 ? u : w) = f[size_t(i)];
       if (!g_shared[i]) qg = g[size_t(i)];
     }
     return CGAL::coplanar(P(u), P(w), P(pf), P(qg)) &&
@@ -240,14 +243,16 @@ bool facesIntersect(const std::vector<Point3>& p, const Triangle& f, const Trian
   return CGAL::do_intersect(tf, tg);
 }
 
-int countSelfIntersections(const std::vector<Point3>& p, const Faces& faces, const std::vector<char>& degenerate) {
+int countSelfIntersections(const std::vector<Point3>& p, const Faces& faces,
+                           const std::vector<char>& degenerate) {
   using Box = CGAL::Box_intersection_d::Box_with_info_d<double, 3, int>;
   std::vector<Box> boxes;
   boxes.reserve(faces.size());
   for (size_t f = 0; f < faces.size(); ++f)
     if (!degenerate[f])
-      boxes.emplace_back(p[size_t(faces[f][0])].bbox() + p[size_t(faces[f][1])].bbox() + p[size_t(faces[f][2])].bbox(),
-                         int(f));
+      boxes.emplace_back(
+          p[size_t(faces[f][0])].bbox() + p[size_t(faces[f][1])].bbox() + p[size_t(faces[f][2])].bbox(),
+          int(f));
   int count = 0;
   auto callback = [&](const Box& a, const Box& b) {
     if (facesIntersect(p, faces[size_t(a.info())], faces[size_t(b.info())])) ++count;
@@ -264,11 +269,17 @@ double boundingDiagonal(const Eigen::MatrixX3d& V) {
 // ---------------------------------------------------------------------------------------------------
 // Repair steps
 
+/// A refusal the alpha wrap cannot help with (several particles, no volume): no point in wrapping.
+struct NotWrappable : Error {
+  using Error::Error;
+};
+
 struct Refusal {
   std::string source;
   [[noreturn]] void operator()(const std::string& problem, bool wrap_helps) const {
-    throw Error(source + ": cannot repair: " + problem +
-                (wrap_helps ? " (the alpha wrap, --wrap, can rebuild the surface)" : ""));
+    const std::string message = source + ": cannot repair: " + problem;
+    if (!wrap_helps) throw NotWrappable(message);
+    throw Error(message + " (the alpha wrap, --wrap, can rebuild the surface)");
   }
 };
 
@@ -278,8 +289,8 @@ void validate(const Mesh& mesh, const std::string& source) {
   for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
     for (int k = 0; k < 3; ++k)
       if (mesh.F(f, k) < 0 || mesh.F(f, k) >= mesh.V.rows())
-        throw Error(source + ": face " + std::to_string(f) + " refers to vertex " + std::to_string(mesh.F(f, k)) +
-                    ", out of range");
+        throw Error(source + ": face " + std::to_string(f) + " refers to vertex " +
+                    std::to_string(mesh.F(f, k)) + ", out of range");
 }
 
 /// Keeps only the referenced vertices, in their original order.
@@ -371,7 +382,8 @@ Mesh safeRepair(const Mesh& input, const RepairOptions& options, const Refusal& 
     const auto before = faces.size();
     faces.erase(std::remove_if(faces.begin(), faces.end(), repeatsVertex), faces.end());
     if (faces.size() != before)
-      repairs.push_back("removed " + plural(before - faces.size(), "degenerate face") + " with a repeated vertex");
+      repairs.push_back("removed " + plural(before - faces.size(), "degenerate face") +
+                        " with a repeated vertex");
   }
   // 2. Duplicates (the same three vertices, in either orientation): the first copy stays.
   {
@@ -410,8 +422,8 @@ Mesh safeRepair(const Mesh& input, const RepairOptions& options, const Refusal& 
         area[c] += areaOf(points, faces[f]);
         ++count[c];
       }
-      const bool all_closed = std::all_of(topo.component_border_edges.begin(), topo.component_border_edges.end(),
-                                          [](int b) { return b == 0; });
+      const bool all_closed = std::all_of(topo.component_border_edges.begin(),
+                                          topo.component_border_edges.end(), [](int b) { return b == 0; });
       std::vector<double> size(size_t(topo.components));
       for (size_t c = 0; c < size.size(); ++c) size[c] = all_closed ? std::abs(volume[c]) : area[c];
       const size_t keep = size_t(std::max_element(size.begin(), size.end()) - size.begin());
@@ -420,7 +432,7 @@ Mesh safeRepair(const Mesh& input, const RepairOptions& options, const Refusal& 
         if (c == keep) continue;
         const double fraction = size[keep] > 0 ? size[c] / size[keep] : 1.0;
         if (fraction > options.max_stray_fraction)
-          refuse("the mesh has " + plural(size_t(topo.components), "separate component") + "; the second largest has " +
+          refuse("the mesh has " + plural(size_t(topo.components), "separate component") + "; one has " +
                      format(100 * fraction) + "% of the largest one's " + measure + " (limit " +
                      format(100 * options.max_stray_fraction) + "%), so it is more than one particle",
                  false);
@@ -431,8 +443,8 @@ Mesh safeRepair(const Mesh& input, const RepairOptions& options, const Refusal& 
       for (size_t c = 0; c < size.size(); ++c)
         if (c != keep)
           repairs.push_back("dropped a stray component of " + plural(size_t(count[c]), "face") + " (" +
-                            format(100 * (size[keep] > 0 ? size[c] / size[keep] : 0.0)) + "% of the kept one's " +
-                            measure + ")");
+                            format(100 * (size[keep] > 0 ? size[c] / size[keep] : 0.0)) +
+                            "% of the kept one's " + measure + ")");
       faces = std::move(kept);
     }
   }
@@ -443,22 +455,24 @@ Mesh safeRepair(const Mesh& input, const RepairOptions& options, const Refusal& 
   // 5. Edges shared by more than two faces cannot be fixed safely.
   Topology topo = analyse(faces, int(V.rows()));
   if (topo.non_manifold_edges > 0)
-    refuse(plural(size_t(topo.non_manifold_edges), "non-manifold edge") + " (shared by more than two faces)", true);
+    refuse(plural(size_t(topo.non_manifold_edges), "non-manifold edge") + " (shared by more than two faces)",
+           true);
 
-  // 6. Consistent orientation.
+  // 6. Consistent orientation (reported with step 10, which may reverse everything again).
+  int consistency_flips = 0;
+  const size_t faces_oriented = faces.size();
   if (topo.inconsistent_edges > 0) {
-    const int flipped = orientConsistently(faces, topo);
-    if (flipped < 0) refuse("the surface is not orientable (like a Moebius strip)", true);
-    repairs.push_back("flipped " + std::to_string(flipped) + " of " + plural(faces.size(), "face") +
-                      " to make the orientation consistent");
+    consistency_flips = orientConsistently(faces, topo);
+    if (consistency_flips < 0) refuse("the surface is not orientable (like a Moebius strip)", true);
     topo = analyse(faces, int(V.rows()));
   }
   // 7. Pinched vertices get one copy per fan.
   if (topo.non_manifold_vertices > 0) {
     const int copies = splitNonManifoldVertices(V, faces, topo);
-    repairs.push_back("split " +
-                      plural(size_t(topo.non_manifold_vertices), "non-manifold vertex", "non-manifold vertices") +
-                      " (" + plural(size_t(copies), "copy", "copies") + " added)");
+    repairs.push_back(
+        "split " +
+        plural(size_t(topo.non_manifold_vertices), "non-manifold vertex", "non-manifold vertices") + " (" +
+        plural(size_t(copies), "copy", "copies") + " added)");
     topo = analyse(faces, int(V.rows()));
   }
 
@@ -473,7 +487,8 @@ Mesh safeRepair(const Mesh& input, const RepairOptions& options, const Refusal& 
     if (!detail::toSurfaceMesh(current, origin, sm))
       refuse("CGAL cannot build a surface from the faces (non-manifold configuration)", true);
     if (zero_area > 0) {
-      if (!PMP::remove_degenerate_faces(sm)) refuse(plural(zero_area, "zero-area face") + " cannot be removed", true);
+      if (!PMP::remove_degenerate_faces(sm))
+        refuse(plural(zero_area, "zero-area face") + " cannot be removed", true);
       sm.collect_garbage();
       repairs.push_back("removed " + plural(zero_area, "zero-area face") + " (edge collapses and flips)");
     }
@@ -499,7 +514,8 @@ Mesh safeRepair(const Mesh& input, const RepairOptions& options, const Refusal& 
       std::vector<detail::SurfaceMesh::Face_index> patch;
       std::vector<detail::SurfaceMesh::Vertex_index> added;
       PMP::triangulate_and_refine_hole(sm, h, std::back_inserter(patch), std::back_inserter(added));
-      if (patch.empty()) refuse("a hole with " + plural(edges, "border edge") + " could not be triangulated", true);
+      if (patch.empty())
+        refuse("a hole with " + plural(edges, "border edge") + " could not be triangulated", true);
       std::sort(patch.begin(), patch.end());
       patch.erase(std::unique(patch.begin(), patch.end()), patch.end());
       double patch_area = 0.0;
@@ -514,9 +530,10 @@ Mesh safeRepair(const Mesh& input, const RepairOptions& options, const Refusal& 
                    format(100 * fraction) + "% of the surface area to close (limit " +
                    format(100 * options.max_hole_fraction) + "%)",
                true);
-      repairs.push_back("filled a hole of " + plural(edges, "border edge") + " with " + plural(patch.size(), "face") +
-                        (added.empty() ? std::string() : " and " + plural(added.size(), "new vertex", "new vertices")) +
-                        " (" + format(100 * fraction) + "% of the surface area)");
+      repairs.push_back(
+          "filled a hole of " + plural(edges, "border edge") + " with " + plural(patch.size(), "face") +
+          (added.empty() ? std::string() : " and " + plural(added.size(), "new vertex", "new vertices")) +
+          " (" + format(100 * fraction) + "% of the surface area)");
     }
     const Mesh repaired = detail::fromSurfaceMesh(sm, origin, &current, input.units);
     V = repaired.V;
@@ -529,7 +546,14 @@ Mesh safeRepair(const Mesh& input, const RepairOptions& options, const Refusal& 
   for (const auto& t : faces) volume += signedVolumeOf(points, t);
   if (volume < 0) {
     for (auto& t : faces) std::swap(t[1], t[2]);
-    repairs.push_back("reversed all " + plural(faces.size(), "face") + " to face outward (the volume was negative)");
+    if (consistency_flips == 0)
+      repairs.push_back("reversed all " + plural(faces.size(), "face") + ": the surface faced inward");
+    else
+      repairs.push_back("flipped " + std::to_string(faces_oriented - size_t(consistency_flips)) + " of " +
+                        plural(faces_oriented, "face") + " so that all face outward");
+  } else if (consistency_flips > 0) {
+    repairs.push_back("flipped " + std::to_string(consistency_flips) + " of " +
+                      plural(faces_oriented, "face") + " so that all face outward");
   }
   return meshOf(V, faces, input.units);
 }
@@ -537,15 +561,18 @@ Mesh safeRepair(const Mesh& input, const RepairOptions& options, const Refusal& 
 /// Refuses a result that is not a clean closed surface; returns its report.
 MeshReport verify(const Mesh& mesh, const Refusal& refuse) {
   MeshReport report = checkMesh(mesh);
-  if (report.border_edges > 0) refuse("the surface is still open (" + plural(size_t(report.border_edges), "border edge") + ")", true);
+  if (report.border_edges > 0)
+    refuse("the surface is still open (" + plural(size_t(report.border_edges), "border edge") + ")", true);
   if (!report.manifold) refuse("the surface is not manifold", true);
   const double diagonal = boundingDiagonal(mesh.V);
   if (!(report.volume > 1e-12 * diagonal * diagonal * diagonal))
     refuse("zero volume (" + format(report.volume) + ")", false);
   if (report.self_intersecting_pairs > 0)
     refuse(plural(size_t(report.self_intersecting_pairs), "pair") + " of self-intersecting faces", true);
-  if (report.degenerate_faces > 0) refuse(plural(size_t(report.degenerate_faces), "degenerate face") + " remain", true);
-  if (report.duplicate_faces > 0) refuse(plural(size_t(report.duplicate_faces), "duplicate face") + " remain", true);
+  if (report.degenerate_faces > 0)
+    refuse(plural(size_t(report.degenerate_faces), "degenerate face") + " remain", true);
+  if (report.duplicate_faces > 0)
+    refuse(plural(size_t(report.duplicate_faces), "duplicate face") + " remain", true);
   if (!report.outward_oriented) refuse("the surface cannot be oriented outward", true);
   if (report.components != 1) refuse(plural(size_t(report.components), "component") + " remain", false);
   return report;
@@ -561,13 +588,38 @@ Mesh wrapThenRepair(const Mesh& input, const RepairOptions& options, const std::
     if (!isDegenerate(points, t)) faces.push_back(t);
   if (faces.empty()) throw Error(source + ": cannot repair: every face is degenerate");
   const double diagonal = boundingDiagonal(input.V);
-  const double alpha = options.wrap_alpha_fraction * diagonal, offset = options.wrap_offset_fraction * diagonal;
-  const Mesh wrapped = detail::alphaWrap(meshOf(input.V, faces, input.units), alpha, offset);
+  double input_area = 0.0;
+  for (const auto& t : faces) input_area += areaOf(points, t);
   const Refusal refuse{source + " (after the alpha wrap)"};
-  if (wrapped.F.rows() == 0) refuse("the alpha wrap produced no surface", false);
-  repairs.push_back("rebuilt the surface with an alpha wrap (alpha " + format(alpha) + ", offset " + format(offset) +
-                    "): " + plural(size_t(input.F.rows()), "face") + " became " +
-                    plural(size_t(wrapped.F.rows()), "face"));
+  const double offset = options.wrap_offset_fraction * diagonal;
+  Mesh wrapped;
+  for (double fraction = options.wrap_alpha_fraction;; fraction *= 2) {
+    const double alpha = fraction * diagonal;
+    wrapped = detail::alphaWrap(meshOf(input.V, faces, input.units), alpha, offset);
+    if (wrapped.F.rows() == 0) refuse("the alpha wrap produced no surface", false);
+    double wrapped_area = 0.0;
+    const auto wrapped_points = shiftedPoints(wrapped.V, detail::vertexMean(wrapped.V));
+    for (const auto& t : facesOf(wrapped)) wrapped_area += areaOf(wrapped_points, t);
+    // A wrap that slips through holes encloses the open shell from both sides: twice its area, and
+    // almost no volume. That is not the stone.
+    const double ratio = wrapped_area / input_area;
+    if (ratio <= 1.5) {
+      repairs.push_back("rebuilt the surface with an alpha wrap (alpha " + format(alpha) + " = " +
+                        format(100 * fraction) + "% of the bounding-box diagonal, offset " + format(offset) +
+                        "): " + plural(faces.size(), "face") + " became " +
+                        plural(size_t(wrapped.F.rows()), "face"));
+      break;
+    }
+    if (2 * fraction > options.wrap_max_alpha_fraction * (1 + 1e-9))
+      refuse("the alpha wrap (alpha " + format(100 * fraction) +
+                 "% of the bounding-box diagonal, the largest allowed) "
+                 "still encloses the open surface from both sides (area " +
+                 format(ratio) + " times the input's): its holes are too wide to close",
+             false);
+    repairs.push_back("an alpha wrap with alpha " + format(100 * fraction) +
+                      "% of the bounding-box diagonal enclosed the open surface from both sides (area " +
+                      format(ratio) + " times the input's); retried with alpha doubled");
+  }
   Mesh result = safeRepair(wrapped, options, refuse, repairs);
   report = verify(result, refuse);
   return result;
@@ -615,20 +667,36 @@ MeshReport checkMesh(const Mesh& mesh) {
     report.area += areaOf(points, faces[f]);
     if (topo.component[f] >= 0) component_volume[size_t(topo.component[f])] += v;
   }
-  report.outward_oriented = report.closed && report.manifold && topo.inconsistent_edges == 0 &&
-                            std::all_of(component_volume.begin(), component_volume.end(), [](double v) { return v > 0; });
+  report.outward_oriented =
+      report.closed && report.manifold && topo.inconsistent_edges == 0 &&
+      std::all_of(component_volume.begin(), component_volume.end(), [](double v) { return v > 0; });
   report.self_intersecting_pairs = countSelfIntersections(points, faces, degenerate);
   return report;
 }
 
-Mesh repairMesh(const Mesh& mesh, const RepairOptions& options, const std::string& source, MeshReport* report_after) {
+Mesh repairMesh(const Mesh& mesh, const RepairOptions& options, const std::string& source,
+                MeshReport* report_after) {
   validate(mesh, source);
   auto positive = [](double x) { return std::isfinite(x) && x > 0; };
-  if (!positive(options.wrap_alpha_fraction) || !positive(options.wrap_offset_fraction))
+  if (!positive(options.wrap_alpha_fraction) || !positive(options.wrap_offset_fraction) ||
+      !positive(options.wrap_max_alpha_fraction))
     throw Error(source + ": the wrap's alpha and offset fractions must be positive");
   if (!(options.max_hole_fraction >= 0) || !(options.max_stray_fraction >= 0))
     throw Error(source + ": the hole and stray fractions must not be negative");
 
+  // A closed surface that encloses nothing (a flat or two-sided sheet) is not a solid, and no repair or
+  // wrap can make it one (a wrap would give a slab as thick as twice its offset).
+  {
+    const Faces faces = facesOf(mesh);
+    const auto points = shiftedPoints(mesh.V, detail::vertexMean(mesh.V));
+    double volume = 0.0;
+    for (const auto& t : faces) volume += signedVolumeOf(points, t);
+    const double diagonal = boundingDiagonal(mesh.V);
+    if (analyse(faces, int(mesh.V.rows())).border_edges == 0 &&
+        !(std::abs(volume) > 1e-12 * diagonal * diagonal * diagonal))
+      throw Error(source + ": cannot repair: zero volume (" + format(volume) +
+                  "): the closed surface encloses nothing (a flat or two-sided sheet)");
+  }
   std::vector<std::string> repairs;
   MeshReport report;
   Mesh result;
@@ -639,6 +707,8 @@ Mesh repairMesh(const Mesh& mesh, const RepairOptions& options, const std::strin
       const Refusal refuse{source};
       result = safeRepair(mesh, options, refuse, repairs);
       report = verify(result, refuse);
+    } catch (const NotWrappable&) {
+      throw;
     } catch (const Error& error) {
       if (!options.wrap) throw;
       repairs.clear();  // the wrap starts again from the input

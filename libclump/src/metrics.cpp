@@ -56,7 +56,8 @@ void unionChords(const Spheres& spheres, const std::vector<int>& candidates, dou
 std::vector<std::vector<int>> spheresPerRow(const Spheres& spheres, double x0, double h, int nx) {
   std::vector<std::vector<int>> rows(static_cast<size_t>(nx));
   for (size_t s = 0; s < spheres.size(); ++s) {
-    const double lo = spheres[s].center.x() - spheres[s].radius, hi = spheres[s].center.x() + spheres[s].radius;
+    const double lo = spheres[s].center.x() - spheres[s].radius,
+                 hi = spheres[s].center.x() + spheres[s].radius;
     const int i0 = std::max(0, static_cast<int>(std::floor((lo - x0) / h)));
     const int i1 = std::min(nx - 1, static_cast<int>(std::ceil((hi - x0) / h)));
     for (int i = i0; i <= i1; ++i) rows[static_cast<size_t>(i)].push_back(static_cast<int>(s));
@@ -177,7 +178,8 @@ double distanceToUnionSurface(const Eigen::Vector3d& p, const Spheres& spheres) 
   for (size_t round = 0; round < n; ++round) {
     int j = -1;
     for (size_t k = 0; k < n; ++k)
-      if (!tried[k] && (j < 0 || std::abs(gap[k]) < std::abs(gap[static_cast<size_t>(j)]))) j = static_cast<int>(k);
+      if (!tried[k] && (j < 0 || std::abs(gap[k]) < std::abs(gap[static_cast<size_t>(j)])))
+        j = static_cast<int>(k);
     if (j < 0 || std::abs(gap[static_cast<size_t>(j)]) >= best) break;
     if (nearest < 0) nearest = j;
     tried[static_cast<size_t>(j)] = 1;
@@ -291,7 +293,8 @@ Metrics measureLocal(const LocalMesh& local, const SignedDistance& sdf, const Ma
     const double ref = mesh_mass.principal_moments[k];
     if (ref > 0)
       m.inertia_error = std::max(m.inertia_error, std::abs(m.union_mass.principal_moments[k] - ref) / ref);
-    const double c = std::min(1.0, std::abs(m.union_mass.principal_axes.col(k).dot(mesh_mass.principal_axes.col(k))));
+    const double c =
+        std::min(1.0, std::abs(m.union_mass.principal_axes.col(k).dot(mesh_mass.principal_axes.col(k))));
     m.axis_angle_deg = std::max(m.axis_angle_deg, std::acos(c) * 180.0 / M_PI);
   }
 
@@ -327,11 +330,12 @@ Metrics measureLocal(const LocalMesh& local, const SignedDistance& sdf, const Ma
   for (int k = 0; k < n_samples; ++k) {
     const double target = rng.uniform() * sphere_area.back();
     const size_t s = std::min<size_t>(
-        std::upper_bound(sphere_area.begin(), sphere_area.end(), target) - sphere_area.begin(), spheres.size() - 1);
+        std::upper_bound(sphere_area.begin(), sphere_area.end(), target) - sphere_area.begin(),
+        spheres.size() - 1);
     const double z = 2 * rng.uniform() - 1, phi = 2 * M_PI * rng.uniform();
     const double rxy = std::sqrt(std::max(0.0, 1 - z * z));
-    const Eigen::Vector3d q = spheres[s].center + spheres[s].radius * Eigen::Vector3d(rxy * std::cos(phi),
-                                                                                          rxy * std::sin(phi), z);
+    const Eigen::Vector3d q =
+        spheres[s].center + spheres[s].radius * Eigen::Vector3d(rxy * std::cos(phi), rxy * std::sin(phi), z);
     if (exposed(q, spheres, static_cast<int>(s), -1)) union_points.push_back(q);
   }
   std::vector<double> d_mesh(mesh_points.size()), d_union(union_points.size());

@@ -80,7 +80,8 @@ double SignedDistance::distance(const Eigen::Vector3d& p, Eigen::Vector3d* close
 // The winding number of the vertical line through p above p, with the same watertight crossing rule as
 // rasterizeZ: no ray is retried and any closed surface works, manifold or not.
 bool SignedDistance::inside(const Eigen::Vector3d& p) const {
-  if ((p.array() < impl_->mesh->low.array()).any() || (p.array() > impl_->mesh->high.array()).any()) return false;
+  if ((p.array() < impl_->mesh->low.array()).any() || (p.array() > impl_->mesh->high.array()).any())
+    return false;
   std::vector<Tree::Primitive_id> hits;
   const Kernel::Line_3 line(toPoint(p), Kernel::Vector_3(0, 0, 1));
   impl_->tree.all_intersected_primitives(line, std::back_inserter(hits));
@@ -108,7 +109,8 @@ struct EdgeValue {
   bool tie_inside;  // how an exact zero is decided, opposite for the two triangles sharing the edge
 };
 
-EdgeValue edgeValue(int iu, int iv, const Eigen::Vector2d& u, const Eigen::Vector2d& v, double px, double py) {
+EdgeValue edgeValue(int iu, int iv, const Eigen::Vector2d& u, const Eigen::Vector2d& v, double px,
+                    double py) {
   const bool forward = iu < iv;
   const Eigen::Vector2d& a = forward ? u : v;
   const Eigen::Vector2d& b = forward ? v : u;

@@ -28,7 +28,7 @@ LocalMesh makeLocalMesh(const Mesh& mesh);
 /// All points are in the LocalMesh's coordinates; the LocalMesh must outlive this object. Queries are const
 /// and thread safe once constructed.
 class SignedDistance {
-public:
+ public:
   explicit SignedDistance(const LocalMesh& mesh);
   ~SignedDistance();
   SignedDistance(const SignedDistance&) = delete;
@@ -42,7 +42,7 @@ public:
   /// does not cross.
   double signedDistance(const Eigen::Vector3d& p, Eigen::Vector3d* closest = nullptr) const;
 
-private:
+ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
@@ -61,7 +61,7 @@ ZLines rasterizeZ(const LocalMesh& mesh, double x0, double y0, double h, int nx,
 
 /// Small deterministic random numbers (splitmix64): the same sequence on every platform and library.
 class Rng {
-public:
+ public:
   explicit Rng(std::uint64_t seed) : state_(seed ^ 0x9E3779B97F4A7C15ULL) {}
   std::uint64_t next() {
     std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ULL);
@@ -72,7 +72,7 @@ public:
   double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }  ///< [0,1)
   int below(int n) { return static_cast<int>(uniform() * n); }
 
-private:
+ private:
   std::uint64_t state_;
 };
 

@@ -21,7 +21,7 @@ constexpr double kPi = 3.14159265358979323846;
 
 // SplitMix64: tiny, fast and identical on every platform (std:: distributions are not).
 class Random {
-public:
+ public:
   explicit Random(std::uint64_t seed) : state_(seed) {}
   std::uint64_t next() {
     std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
@@ -38,7 +38,7 @@ public:
     return {s * std::cos(phi), s * std::sin(phi), z};
   }
 
-private:
+ private:
   std::uint64_t state_;
 };
 
@@ -50,12 +50,12 @@ struct Sphere {
 Sphere icosphere(int subdivisions) {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
   Sphere s;
-  const double raw[12][3] = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                             {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  const double raw[12][3] = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
+                             {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
   for (const auto& v : raw) s.vertices.push_back(Eigen::Vector3d(v[0], v[1], v[2]).normalized());
-  s.faces = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+  s.faces = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
              {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-             {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+             {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
   for (auto& f : s.faces) {
     const double det = s.vertices[f[0]].dot(s.vertices[f[1]].cross(s.vertices[f[2]]));
     if (det < 0) std::swap(f[1], f[2]);
@@ -63,8 +63,8 @@ Sphere icosphere(int subdivisions) {
   for (int level = 0; level < subdivisions; ++level) {
     std::unordered_map<std::uint64_t, int> midpoints;
     auto midpoint = [&](int a, int b) {
-      const std::uint64_t key = (static_cast<std::uint64_t>(std::min(a, b)) << 32) |
-                                static_cast<std::uint64_t>(std::max(a, b));
+      const std::uint64_t key =
+          (static_cast<std::uint64_t>(std::min(a, b)) << 32) | static_cast<std::uint64_t>(std::max(a, b));
       auto it = midpoints.find(key);
       if (it != midpoints.end()) return it->second;
       s.vertices.push_back((s.vertices[a] + s.vertices[b]).normalized());
@@ -88,7 +88,7 @@ Sphere icosphere(int subdivisions) {
 
 // Smooth random relief: a sum of plane waves restricted to the unit sphere, scaled to the requested RMS.
 class Relief {
-public:
+ public:
   Relief(Random& rng, double rms, int waves = 24) {
     double power = 0.0;
     for (int i = 0; i < waves; ++i) {
@@ -106,7 +106,7 @@ public:
     return sum;
   }
 
-private:
+ private:
   struct Wave {
     Eigen::Vector3d k;
     double amplitude, phase;
@@ -150,10 +150,14 @@ struct KindDefaults {
 
 KindDefaults defaultsFor(StoneKind kind) {
   switch (kind) {
-    case StoneKind::Crushed: return {{1.0, 0.85, 0.7}, 0.008, 16, 0};
-    case StoneKind::Elongated: return {{2.5, 1.0, 0.8}, 0.035, 0, 0};
-    case StoneKind::Flat: return {{1.0, 0.8, 0.3}, 0.03, 0, 0};
-    case StoneKind::Dented: return {{1.0, 0.85, 0.75}, 0.015, 0, 4};
+    case StoneKind::Crushed:
+      return {{1.0, 0.85, 0.7}, 0.008, 16, 0};
+    case StoneKind::Elongated:
+      return {{2.5, 1.0, 0.8}, 0.035, 0, 0};
+    case StoneKind::Flat:
+      return {{1.0, 0.8, 0.3}, 0.03, 0, 0};
+    case StoneKind::Dented:
+      return {{1.0, 0.85, 0.75}, 0.015, 0, 4};
   }
   return {{1, 1, 1}, 0.0, 0, 0};
 }
@@ -162,8 +166,8 @@ Eigen::Matrix3d randomRotation(Random& rng) {
   // Shoemake's uniform random unit quaternion.
   const double u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform();
   const double a = std::sqrt(1.0 - u1), b = std::sqrt(u1);
-  const Eigen::Quaterniond q(b * std::cos(2 * kPi * u3), a * std::sin(2 * kPi * u2), a * std::cos(2 * kPi * u2),
-                             b * std::sin(2 * kPi * u3));
+  const Eigen::Quaterniond q(b * std::cos(2 * kPi * u3), a * std::sin(2 * kPi * u2),
+                             a * std::cos(2 * kPi * u2), b * std::sin(2 * kPi * u3));
   return q.normalized().toRotationMatrix();
 }
 
@@ -171,10 +175,14 @@ Eigen::Matrix3d randomRotation(Random& rng) {
 
 const char* stoneKindName(StoneKind kind) {
   switch (kind) {
-    case StoneKind::Crushed: return "crushed";
-    case StoneKind::Elongated: return "elongated";
-    case StoneKind::Flat: return "flat";
-    case StoneKind::Dented: return "dented";
+    case StoneKind::Crushed:
+      return "crushed";
+    case StoneKind::Elongated:
+      return "elongated";
+    case StoneKind::Flat:
+      return "flat";
+    case StoneKind::Dented:
+      return "dented";
   }
   return "?";
 }
@@ -214,7 +222,8 @@ Mesh makeStone(const StoneOptions& options) {
   for (const auto& c : spreadDirections(rng, defaults.dents))
     dents.push_back({c, rng.range(0.5, 0.75), rng.range(0.30, 0.45)});
 
-  const Eigen::Matrix3d rotation = options.random_orientation ? randomRotation(rng) : Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d rotation =
+      options.random_orientation ? randomRotation(rng) : Eigen::Matrix3d::Identity();
 
   // Radial function of the unit direction u: star-shaped by construction (one positive radius per u).
   auto radius = [&](const Eigen::Vector3d& u) {

@@ -23,7 +23,8 @@ template <class F>
 double gauss8(const F& f, double a, double b) {
   const double mid = 0.5 * (a + b), half = 0.5 * (b - a);
   double sum = 0.0;
-  for (int i = 0; i < 4; ++i) sum += kGaussWeights[i] * (f(mid - half * kGaussNodes[i]) + f(mid + half * kGaussNodes[i]));
+  for (int i = 0; i < 4; ++i)
+    sum += kGaussWeights[i] * (f(mid - half * kGaussNodes[i]) + f(mid + half * kGaussNodes[i]));
   return sum * half;
 }
 
@@ -58,7 +59,8 @@ double rotationAngle(const Quat& a, const Quat& b) {
 }  // namespace
 
 double ellipticK(double m) {
-  if (!(m >= 0.0 && m < 1.0)) throw Error("ellipticK: parameter m = " + std::to_string(m) + " outside [0, 1)");
+  if (!(m >= 0.0 && m < 1.0))
+    throw Error("ellipticK: parameter m = " + std::to_string(m) + " outside [0, 1)");
   double a = 1.0, b = std::sqrt(1.0 - m);
   for (int i = 0; i < 60 && std::abs(a - b) > 1e-16 * a; ++i) {
     const double next = 0.5 * (a + b);
@@ -110,9 +112,9 @@ JacobiElliptic jacobi(double u, double m) {
   // A&S 16.4.4 loses accuracy where cn and cos(phi_1 - phi_0) both vanish; there the identity
   // dn^2 = k'^2 + m cn^2 is the accurate form.
   const double denominator = std::cos(previous - phi);
-  r.dn = n == 0 ? 1.0
-                : (std::abs(denominator) > 0.25 ? r.cn / denominator
-                                                : std::sqrt((1.0 - m) + m * r.cn * r.cn));
+  r.dn = n == 0
+             ? 1.0
+             : (std::abs(denominator) > 0.25 ? r.cn / denominator : std::sqrt((1.0 - m) + m * r.cn * r.cn));
   return r;
 }
 
@@ -135,7 +137,8 @@ FreeRigidBody::FreeRigidBody(const Vec3& moments, const Vec3& omega0, const Quat
   // L circulates about the largest moment when L^2 > 2 E I_mid, else about the smallest.
   const bool about_major = l2 > 2.0 * energy_ * moments[mid];
   axes_ = about_major ? std::array<int, 3>{lo, mid, hi} : std::array<int, 3>{hi, mid, lo};
-  const bool even = (axes_[0] == 0 && axes_[1] == 1) || (axes_[0] == 1 && axes_[1] == 2) || (axes_[0] == 2 && axes_[1] == 0);
+  const bool even = (axes_[0] == 0 && axes_[1] == 1) || (axes_[0] == 1 && axes_[1] == 2) ||
+                    (axes_[0] == 2 && axes_[1] == 0);
   handed_ = even ? 1.0 : -1.0;
   frame_.setZero();
   frame_(0, axes_[0]) = 1.0;
@@ -150,7 +153,8 @@ FreeRigidBody::FreeRigidBody(const Vec3& moments, const Vec3& omega0, const Quat
   const double lambda2 = (i3 - i2) * (l2 - e2 * i1) / (i1 * i2 * i3);
   m_ = (i2 - i1) * (e2 * i3 - l2) / ((i3 - i2) * (l2 - e2 * i1));
   m_ = std::clamp(m_, 0.0, 1.0);
-  if (m_ > 1.0 - 1e-14) throw Error("FreeRigidBody: the motion is on the separatrix (k = 1); no periodic solution");
+  if (m_ > 1.0 - 1e-14)
+    throw Error("FreeRigidBody: the motion is on the separatrix (k = 1); no periodic solution");
   const double s = w[2] >= 0.0 ? 1.0 : -1.0;
   const double sigma = i3 > i2 ? 1.0 : -1.0;
   a_ = std::sqrt(std::max(a2, 0.0));
@@ -328,8 +332,8 @@ AccuracyRow runTop(const std::string& name, const TopCase& top, double dt, doubl
     row.orientation_error = std::max(row.orientation_error, rotationAngle(q_exact, q));
     row.omega_error = std::max(row.omega_error, (world.angularVelocity(0) - exact.omegaWorld(t)).norm() / w0);
     row.energy_error = std::max(row.energy_error, std::abs(world.energy().kinetic_rotational - e0) / e0);
-    row.angular_momentum_error =
-        std::max(row.angular_momentum_error, (world.angularMomentum(0) - exact.angularMomentumWorld()).norm() / l0);
+    row.angular_momentum_error = std::max(
+        row.angular_momentum_error, (world.angularMomentum(0) - exact.angularMomentumWorld()).norm() / l0);
     const double sim_rate = (q.conjugate() * world.angularVelocity(0))[mid];
     const double exact_rate = exact.omegaBody(t)[mid];
     if (sim_rate * last_sim < 0.0) ++row.flips;
@@ -361,12 +365,52 @@ AccuracyRow runBallistic(const std::string& name, const BallisticCase& flight, d
   const EnergyReport e0 = world.energy();
   row.seconds = stepAndSample(world, row.steps, samples, [&] {
     const double t = world.time();
-    row.position_error =
-        std::max(row.position_error, (world.position(0) - ballisticPosition(flight.x0, flight.v0, g, t)).norm());
+    row.position_error = std::max(row.position_error,
+                                  (world.position(0) - ballisticPosition(flight.x0, flight.v0, g, t)).norm());
+    row.omega_error = std::max(row.omega_error,
+                               (world.velocity(0) - ballisticVelocity(flight.v0, g, t)).norm() / speed_scale);
+    row.energy_error =
+        std::max(row.energy_error, std::abs(world.energy().total() - e0.total()) / energy_scale);
+    row.orientation_error =
+        std::max(row.orientation_error, rotationAngle(Quat::Identity(), world.orientation(0)));
+  });
+  return row;
+}
+
+/// Constant torque along the major principal axis of an asymmetric body spinning about that axis.
+AccuracyRow runSpinUp(const std::string& name, double dt, double duration, int samples) {
+  const Vec3 moments(1.0, 2.0, 3.0), omega0(0.0, 0.0, 0.5), torque(0.0, 0.0, 0.3);
+  ClumpShapeDef shape;
+  shape.name = name;
+  shape.spheres = {SphereDef{Vec3::Zero(), 0.05}};
+  shape.mass = 1.0;
+  shape.centroid = Vec3::Zero();
+  shape.inertia = moments.asDiagonal();
+  ClumpDef clump;
+  clump.angular_velocity = omega0;
+  World world = singleBodyWorld(dt, Vec3::Zero(), shape, clump);
+  world.setExternalLoad(0, Vec3::Zero(), torque);
+  AccuracyRow row;
+  row.scenario = name;
+  row.dt = dt;
+  row.steps = std::llround(duration / dt);
+  samples = static_cast<int>(std::min<std::int64_t>(samples, row.steps));
+  const double rate_end = spinUpRate(omega0.z(), torque.z(), moments.z(), duration);
+  const double energy_scale = 0.5 * moments.z() * rate_end * rate_end;
+  row.seconds = stepAndSample(world, row.steps, samples, [&] {
+    const double t = world.time();
+    const double angle = spinUpAngle(omega0.z(), torque.z(), moments.z(), t);
+    const double rate = spinUpRate(omega0.z(), torque.z(), moments.z(), t);
+    const Quat exact(Eigen::AngleAxisd(angle, Vec3::UnitZ()));
+    row.orientation_error = std::max(row.orientation_error, rotationAngle(exact, world.orientation(0)));
     row.omega_error =
-        std::max(row.omega_error, (world.velocity(0) - ballisticVelocity(flight.v0, g, t)).norm() / speed_scale);
-    row.energy_error = std::max(row.energy_error, std::abs(world.energy().total() - e0.total()) / energy_scale);
-    row.orientation_error = std::max(row.orientation_error, rotationAngle(Quat::Identity(), world.orientation(0)));
+        std::max(row.omega_error, (world.angularVelocity(0) - Vec3(0, 0, rate)).norm() / rate_end);
+    row.energy_error = std::max(
+        row.energy_error,
+        std::abs(world.energy().kinetic_rotational - 0.5 * moments.z() * rate * rate) / energy_scale);
+    row.angular_momentum_error = std::max(
+        row.angular_momentum_error,
+        (world.angularMomentum(0) - Vec3(0, 0, moments.z() * rate)).norm() / (moments.z() * rate_end));
   });
   return row;
 }
@@ -377,12 +421,15 @@ std::vector<ScenarioInfo> scenarios() {
   const std::vector<double> top_steps = {0.02, 0.01, 0.005, 0.0025, 0.00125};
   const std::vector<double> flight_steps = {1e-2, 1e-3, 1e-4};
   return {
-      {"top_intermediate", "torque-free spin near the intermediate axis, I = (1, 2, 3), w0 = (0.02, 2, 0.02)", 60.0,
+      {"top_intermediate", "torque-free spin near the intermediate axis, I = (1, 2, 3), w0 = (0.02, 2, 0.02)",
+       60.0, top_steps},
+      {"top_near_major", "torque-free spin near the major axis, I = (1, 2, 3), w0 = (0.05, 0.1, 2)", 20.0,
        top_steps},
-      {"top_near_major", "torque-free spin near the major axis, I = (1, 2, 3), w0 = (0.05, 0.1, 2)", 20.0, top_steps},
       {"top_rod", "rod-like body, I = (0.02, 1, 1.1), w0 = (2, 0.3, 0.2)", 20.0, top_steps},
       {"top_flat", "flat body, I = (0.5, 0.55, 1), w0 = (0.3, 1, 0.5)", 20.0, top_steps},
       {"top_long", "intermediate-axis spin over 1e6 steps (energy drift, |L|)", 5000.0, {0.005}},
+      {"spin_up", "constant torque 0.3 N m along the major axis, I = (1, 2, 3), w0 = (0, 0, 0.5)", 10.0,
+       top_steps},
       {"free_fall", "free fall from rest, g = 9.81", 1.0, flight_steps},
       {"projectile", "projectile, v0 = (3, 1, 4)", 0.8, flight_steps},
       {"projectile_far", "projectile 1 km from the origin (round-off)", 0.8, flight_steps},
@@ -398,6 +445,7 @@ AccuracyRow runScenario(const std::string& name, double dt, double duration, int
   if (!(duration > 0.0)) duration = default_duration;
   TopCase top;
   if (topCase(name, &top)) return runTop(name, top, dt, duration, samples);
+  if (name == "spin_up") return runSpinUp(name, dt, duration, samples);
   BallisticCase flight;
   if (ballisticCase(name, &flight)) return runBallistic(name, flight, dt, duration, samples);
   throw Error("accuracy: unknown scenario \"" + name + "\"");

@@ -84,7 +84,8 @@ void World::Impl::rebuildNeighbours() {
   int nx, ny, nz;
   const double max_cells = 2.0 * ns + 1024.0;
   for (;;) {
-    const double fx = std::floor(ext.x() / h) + 1, fy = std::floor(ext.y() / h) + 1, fz = std::floor(ext.z() / h) + 1;
+    const double fx = std::floor(ext.x() / h) + 1, fy = std::floor(ext.y() / h) + 1,
+                 fz = std::floor(ext.z() / h) + 1;
     if (fx * fy * fz <= max_cells) {
       nx = static_cast<int>(fx);
       ny = static_cast<int>(fy);

@@ -106,12 +106,13 @@ void World::loadCheckpoint(std::istream& in) {
   auto& m = *impl_;
   char magic[8];
   in.read(magic, sizeof(magic));
-  if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) throw Error("checkpoint: not a clumpkit dem checkpoint");
+  if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0)
+    throw Error("checkpoint: not a clumpkit dem checkpoint");
   Reader r{in};
   auto expect = [&](std::int64_t have, std::int64_t want, const char* what) {
     if (have != want)
-      throw Error(std::string("checkpoint: ") + what + " " + std::to_string(have) + " does not match the scene (" +
-                  std::to_string(want) + ")");
+      throw Error(std::string("checkpoint: ") + what + " " + std::to_string(have) +
+                  " does not match the scene (" + std::to_string(want) + ")");
   };
   expect(r.get<std::int64_t>(), m.numClumps(), "clump count");
   expect(r.get<std::int64_t>(), m.numSpheres(), "sphere count");
@@ -151,7 +152,8 @@ void World::loadCheckpoint(std::istream& in) {
     wall_kn[w] = r.get<double>();
   }
   const auto np = r.get<std::int64_t>();
-  if (np < 0 || np > static_cast<std::int64_t>(m.numSpheres()) * 64) throw Error("checkpoint: bad contact count");
+  if (np < 0 || np > static_cast<std::int64_t>(m.numSpheres()) * 64)
+    throw Error("checkpoint: bad contact count");
   std::vector<int> oi(static_cast<size_t>(np)), oj(static_cast<size_t>(np));
   std::vector<Vec3> os(static_cast<size_t>(np)), orl(static_cast<size_t>(np));
   for (std::int64_t p = 0; p < np; ++p) {
@@ -163,7 +165,8 @@ void World::loadCheckpoint(std::istream& in) {
     orl[p] = r.vec();
   }
   const auto nwp = r.get<std::int64_t>();
-  if (nwp < 0 || nwp > static_cast<std::int64_t>(m.numSpheres()) * static_cast<std::int64_t>(walls.size() + 1))
+  if (nwp < 0 ||
+      nwp > static_cast<std::int64_t>(m.numSpheres()) * static_cast<std::int64_t>(walls.size() + 1))
     throw Error("checkpoint: bad wall contact count");
   std::vector<int> ws(static_cast<size_t>(nwp)), ww(static_cast<size_t>(nwp));
   std::vector<Vec3> wsh(static_cast<size_t>(nwp)), wro(static_cast<size_t>(nwp));
@@ -194,6 +197,7 @@ void World::loadCheckpoint(std::istream& in) {
   m.walls = std::move(walls);
   m.wall_contacts = std::move(wall_contacts);
   m.wall_kn = std::move(wall_kn);
+  m.wall_spring.assign(m.walls.size(), 0.0);
   m.old_i = std::move(oi);
   m.old_j = std::move(oj);
   m.old_shear = std::move(os);

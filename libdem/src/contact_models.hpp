@@ -24,7 +24,9 @@ struct LinearLaw {
   /// Elastic energy of the normal spring at this overlap.
   static double normalEnergy(double kn, double overlap) { return 0.5 * kn * overlap * overlap; }
   /// Energy of a tangential spring dropped when the contact opens.
-  static double releasedShear(const PairParams& p, const Vec3& shear) { return 0.5 * p.kt * shear.squaredNorm(); }
+  static double releasedShear(const PairParams& p, const Vec3& shear) {
+    return 0.5 * p.kt * shear.squaredNorm();
+  }
 };
 
 /// Hertz-Mindlin (no-slip Mindlin tangential stiffness), LIGGGHTS form:

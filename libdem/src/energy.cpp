@@ -135,7 +135,8 @@ double World::Impl::criticalTimeStep() const {
       const double rho = mass[c] / std::max(shape.volume, 1e-300);
       const double g = mat.youngs_modulus / (2.0 * (1.0 + mat.poisson_ratio));
       double rmin = 1e300;
-      for (int k = 0; k < shape.count; ++k) rmin = std::min(rmin, shape_radius[static_cast<size_t>(shape.first + k)]);
+      for (int k = 0; k < shape.count; ++k)
+        rmin = std::min(rmin, shape_radius[static_cast<size_t>(shape.first + k)]);
       best = std::min(best, kPi * rmin * std::sqrt(rho / g) / (0.1631 * mat.poisson_ratio + 0.8766));
       continue;
     }

@@ -57,79 +57,86 @@ inline double rotateWorld(Quat& q, const Vec3& omega, double dt) {
 
 }  // namespace
 
-void World::Impl::kick(double h) {
-  parallelFor(numClumps(), threads, [&](int c) {
-    vel[c] += (h * inv_mass[c]) * force[c];
-    Vec3 l = ang_mom[c] + h * torque[c];
-    const Vec3& inv = inv_moments[c];
-    if (inv.minCoeff() == 0.0) {
-      const Mat3 rot = orient[c].toRotationMatrix();
-      Vec3 lb = rot.transpose() * l;
-      for (int k = 0; k < 3; ++k)
-        if (inv(k) == 0.0) lb(k) = 0.0;
-      l = rot * lb;
-    }
-    ang_mom[c] = l;
-  });
+void World::Impl::kickClump(int c, double h) {
+  vel[c] += (h * inv_mass[c]) * force[c];
+  Vec3 l = ang_mom[c] + h * torque[c];
+  const Vec3& inv = inv_moments[c];
+  if (inv.minCoeff() == 0.0) {
+    const Mat3 rot = orient[c].toRotationMatrix();
+    Vec3 lb = rot.transpose() * l;
+    for (int k = 0; k < 3; ++k)
+      if (inv(k) == 0.0) lb(k) = 0.0;
+    l = rot * lb;
+  }
+  ang_mom[c] = l;
 }
 
-void World::Impl::drift() {
+void World::Impl::driftClump(int c) {
   const double h = dt;
-  parallelFor(numClumps(), threads, [&](int c) {
-    pos[c] += h * vel[c];
-    Quat q = orient[c];
-    const Vec3& inv = inv_moments[c];
-    const Vec3& l = ang_mom[c];
-    double angle = 0.0;
-    if (isotropic[c]) {
-      angle = rotateWorld(q, inv(0) * l, h);
-    } else {
-      // A linear rotor (one zero moment, the other two equal) turns rigidly about L, which is normal to
-      // its axis: exact.
-      const int zeros = (inv(0) == 0.0) + (inv(1) == 0.0) + (inv(2) == 0.0);
-      const Vec3& mom = moments[c];
-      int a = -1, b = -1;
-      if (zeros == 1) {
-        for (int k = 0; k < 3; ++k)
-          if (inv(k) != 0.0) (a < 0 ? a : b) = k;
-      }
-      if (zeros == 1 && std::abs(mom(a) - mom(b)) <= 1e-12 * mom.maxCoeff()) {
-        angle = rotateWorld(q, inv(a) * l, h);
-      } else if (l.squaredNorm() > 0.0) {
-        const Mat3 rot = q.toRotationMatrix();
-        Vec3 lb = rot.transpose() * l;
-        const double p3 = 0.5 * h * lb(2) * inv(2);
-        rotateAboutBodyAxis(2, p3, q, lb);
-        const double p2 = 0.5 * h * lb(1) * inv(1);
-        rotateAboutBodyAxis(1, p2, q, lb);
-        const double p1 = h * lb(0) * inv(0);
-        rotateAboutBodyAxis(0, p1, q, lb);
-        const double p2b = 0.5 * h * lb(1) * inv(1);
-        rotateAboutBodyAxis(1, p2b, q, lb);
-        const double p3b = 0.5 * h * lb(2) * inv(2);
-        rotateAboutBodyAxis(2, p3b, q, lb);
-        angle = std::abs(p3) + std::abs(p2) + std::abs(p1) + std::abs(p2b) + std::abs(p3b);
-      }
+  pos[c] += h * vel[c];
+  Quat q = orient[c];
+  const Vec3& inv = inv_moments[c];
+  const Vec3& l = ang_mom[c];
+  double angle = 0.0;
+  if (isotropic[c]) {
+    angle = rotateWorld(q, inv(0) * l, h);
+  } else {
+    // A linear rotor (one zero moment, the other two equal) turns rigidly about L, which is normal to its
+    // axis: exact.
+    const int zeros = (inv(0) == 0.0) + (inv(1) == 0.0) + (inv(2) == 0.0);
+    const Vec3& mom = moments[c];
+    int a = -1, b = -1;
+    if (zeros == 1) {
+      for (int k = 0; k < 3; ++k)
+        if (inv(k) != 0.0) (a < 0 ? a : b) = k;
     }
-    orient[c] = q.normalized();
-    ref_angle[c] += angle;
+    if (zeros == 1 && std::abs(mom(a) - mom(b)) <= 1e-12 * mom.maxCoeff()) {
+      angle = rotateWorld(q, inv(a) * l, h);
+    } else if (l.squaredNorm() > 0.0) {
+      const Mat3 rot = q.toRotationMatrix();
+      Vec3 lb = rot.transpose() * l;
+      const double p3 = 0.5 * h * lb(2) * inv(2);
+      rotateAboutBodyAxis(2, p3, q, lb);
+      const double p2 = 0.5 * h * lb(1) * inv(1);
+      rotateAboutBodyAxis(1, p2, q, lb);
+      const double p1 = h * lb(0) * inv(0);
+      rotateAboutBodyAxis(0, p1, q, lb);
+      const double p2b = 0.5 * h * lb(1) * inv(1);
+      rotateAboutBodyAxis(1, p2b, q, lb);
+      const double p3b = 0.5 * h * lb(2) * inv(2);
+      rotateAboutBodyAxis(2, p3b, q, lb);
+      angle = std::abs(p3) + std::abs(p2) + std::abs(p1) + std::abs(p2b) + std::abs(p3b);
+    }
+  }
+  orient[c] = q.normalized();
+  ref_angle[c] += angle;
+}
+
+void World::Impl::placeMembers(int c) {
+  const Mat3 rot = orient[c].toRotationMatrix();
+  omega[c] = rot * inv_moments[c].cwiseProduct(rot.transpose() * ang_mom[c]);
+  const ShapeData& shape = shapes[static_cast<size_t>(clump_shape[c])];
+  const Vec3 x = pos[c];
+  const int first = clump_first[c];
+  for (int k = 0; k < shape.count; ++k) {
+    const Vec3 off = rot * shape_body[static_cast<size_t>(shape.first + k)];
+    sph_off[first + k] = off;
+    sph_pos[first + k] = x + off;
+  }
+}
+
+void World::Impl::kickDriftPlace() {
+  const double half = 0.5 * dt;
+  parallelFor(numClumps(), threads, [&](int c) {
+    kickClump(c, half);
+    driftClump(c);
+    placeMembers(c);
   });
   moveWalls();
 }
 
 void World::Impl::updateSpheres() {
-  parallelFor(numClumps(), threads, [&](int c) {
-    const Mat3 rot = orient[c].toRotationMatrix();
-    omega[c] = rot * inv_moments[c].cwiseProduct(rot.transpose() * ang_mom[c]);
-    const ShapeData& shape = shapes[static_cast<size_t>(clump_shape[c])];
-    const Vec3 x = pos[c];
-    const int first = clump_first[c];
-    for (int k = 0; k < shape.count; ++k) {
-      const Vec3 off = rot * shape_body[static_cast<size_t>(shape.first + k)];
-      sph_off[first + k] = off;
-      sph_pos[first + k] = x + off;
-    }
-  });
+  parallelFor(numClumps(), threads, [&](int c) { placeMembers(c); });
 }
 
 bool World::Impl::needsRebuild() const {
@@ -137,8 +144,8 @@ bool World::Impl::needsRebuild() const {
   const double limit = 0.5 * skin;
   const int n = numClumps();
   for (int c = 0; c < n; ++c) {
-    const double bound = (pos[c] - ref_pos[c]).norm() +
-                         ref_angle[c] * shapes[static_cast<size_t>(clump_shape[c])].max_offset;
+    const double bound =
+        (pos[c] - ref_pos[c]).norm() + ref_angle[c] * shapes[static_cast<size_t>(clump_shape[c])].max_offset;
     if (!(bound <= limit)) return true;  // also catches NaN
   }
   const Vec3 margin = Vec3::Constant(max_radius + skin);

@@ -25,9 +25,9 @@ struct Contact {
 /// Normal, tangential and rolling law for one contact. n points from body 1 to body 2; vrel is the
 /// velocity of body 1 relative to body 2 at the contact point; wrel = w1 - w2, wsum = w1 + w2.
 template <class Law, bool kFriction, bool kRolling, bool kDamping>
-inline Contact resolve(const PairParams& pp, double overlap, const Vec3& n, const Vec3& vrel, const Vec3& wrel,
-                       const Vec3& wsum, double reff, double meff, double dt, bool was_active, Vec3* shear,
-                       Vec3* roll, BlockTotals& tot) {
+inline Contact resolve(const PairParams& pp, double overlap, const Vec3& n, const Vec3& vrel,
+                       const Vec3& wrel, const Vec3& wsum, double reff, double meff, double dt,
+                       bool was_active, Vec3* shear, Vec3* roll, BlockTotals& tot) {
   double kn, kt;
   Law::stiffness(pp, reff, overlap, kn, kt);
   const double vn = vrel.dot(n);
@@ -129,7 +129,8 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
         active[p] = 0;
         if constexpr (kFriction) {
           // A spring left at separation (linear law) releases its energy: count it as friction loss.
-          const PairParams& pp = m.pair_params[m.clump_material[owner[i]] * nmat + m.clump_material[owner[j]]];
+          const PairParams& pp =
+              m.pair_params[m.clump_material[owner[i]] * nmat + m.clump_material[owner[j]]];
           tot.dissipated_friction += Law::releasedShear(pp, m.pair_shear[p]);
           m.pair_shear[p].setZero();
         }
@@ -154,8 +155,8 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
     Vec3* roll = nullptr;
     if constexpr (kFriction) shear = &m.pair_shear[p];
     if constexpr (kRolling) roll = &m.pair_roll[p];
-    const Contact c = resolve<Law, kFriction, kRolling, kDamping>(pp, overlap, n, vrel, wi - wj, wi + wj, reff, meff,
-                                                                  dt, active[p] != 0, shear, roll, tot);
+    const Contact c = resolve<Law, kFriction, kRolling, kDamping>(
+        pp, overlap, n, vrel, wi - wj, wi + wj, reff, meff, dt, active[p] != 0, shear, roll, tot);
     active[p] = 1;
     rec[p].force = c.f;
     rec[p].moment = n.cross(c.f);
@@ -267,72 +268,79 @@ void World::Impl::computeContactForces(StepStats& stats) {
   stats.bad_clump = total.worst_clump;
 }
 
-void World::Impl::reduceForces() {
-  const int nc = numClumps();
-  const Vec3 g = def.gravity;
+void World::Impl::reduceClump(int c) {
+  Vec3 f = mass[c] * def.gravity;
+  Vec3 t = Vec3::Zero();
+  if (!ext_force.empty()) {
+    f += ext_force[c];
+    t += ext_torque[c];
+  }
   const bool rolling = any_rolling;
-  const bool local = any_local_damping;
-  const bool external = !ext_force.empty();
-  if (local) clump_loss.assign(static_cast<size_t>(nc), 0.0);
-  parallelFor(nc, threads, [&](int c) {
-    Vec3 f = mass[c] * g;
-    Vec3 t = Vec3::Zero();
-    if (external) {
-      f += ext_force[c];
-      t += ext_torque[c];
-    }
-    for (int e = adj_start[c]; e < adj_start[c + 1]; ++e) {
-      const int p = adj[e] >> 1;
-      if (!pair_active[p]) continue;
-      const PairForce& rec = pair_force[p];
-      if (adj[e] & 1) {
-        const int s = pair_j[p];
-        f -= rec.force;
-        t += rec.force.cross(sph_off[s]) + (sph_rad[s] - rec.half_overlap) * rec.moment;
-        if (rolling) t -= pair_roll_torque[p];
-      } else {
-        const int s = pair_i[p];
-        f += rec.force;
-        t += sph_off[s].cross(rec.force) + (sph_rad[s] - rec.half_overlap) * rec.moment;
-        if (rolling) t += pair_roll_torque[p];
-      }
-    }
-    const int first = clump_first[c];
-    const int last = first + shapes[static_cast<size_t>(clump_shape[c])].count;
-    for (int p = wall_start[first]; p < wall_start[last]; ++p) {
-      if (!wpair_active[p]) continue;
-      const PairForce& rec = wpair_force[p];
-      const int s = wpair_s[p];
+  for (int e = adj_start[c]; e < adj_start[c + 1]; ++e) {
+    const int p = adj[e] >> 1;
+    if (!pair_active[p]) continue;
+    const PairForce& rec = pair_force[p];
+    if (adj[e] & 1) {
+      const int s = pair_j[p];
+      f -= rec.force;
+      t += rec.force.cross(sph_off[s]) + (sph_rad[s] - rec.half_overlap) * rec.moment;
+      if (rolling) t -= pair_roll_torque[p];
+    } else {
+      const int s = pair_i[p];
       f += rec.force;
       t += sph_off[s].cross(rec.force) + (sph_rad[s] - rec.half_overlap) * rec.moment;
-      if (rolling) t += wpair_roll_torque[p];
+      if (rolling) t += pair_roll_torque[p];
     }
-    if (local) {
-      // PFC local damping: each component reduced by alpha |F| against the velocity.
-      const double alpha = materials[static_cast<size_t>(clump_material[c])].local_damping;
-      if (alpha > 0.0) {
-        double loss = 0.0;
-        for (int k = 0; k < 3; ++k) {
-          const double v = vel[c](k), w = omega[c](k);
-          const double df = alpha * std::abs(f(k)) * ((v > 0.0) - (v < 0.0));
-          const double dm = alpha * std::abs(t(k)) * ((w > 0.0) - (w < 0.0));
-          f(k) -= df;
-          t(k) -= dm;
-          loss += (df * v + dm * w) * dt;
-        }
-        clump_loss[c] = loss;
+  }
+  const int first = clump_first[c];
+  const int last = first + shapes[static_cast<size_t>(clump_shape[c])].count;
+  for (int p = wall_start[first]; p < wall_start[last]; ++p) {
+    if (!wpair_active[p]) continue;
+    const PairForce& rec = wpair_force[p];
+    const int s = wpair_s[p];
+    f += rec.force;
+    t += sph_off[s].cross(rec.force) + (sph_rad[s] - rec.half_overlap) * rec.moment;
+    if (rolling) t += wpair_roll_torque[p];
+  }
+  if (any_local_damping) {
+    // PFC local damping: each component reduced by alpha |F| against the (half-step) velocity.
+    const double alpha = materials[static_cast<size_t>(clump_material[c])].local_damping;
+    if (alpha > 0.0) {
+      double loss = 0.0;
+      for (int k = 0; k < 3; ++k) {
+        const double v = vel[c](k), w = omega[c](k);
+        const double df = alpha * std::abs(f(k)) * ((v > 0.0) - (v < 0.0));
+        const double dm = alpha * std::abs(t(k)) * ((w > 0.0) - (w < 0.0));
+        f(k) -= df;
+        t(k) -= dm;
+        loss += (df * v + dm * w) * dt;
       }
+      clump_loss[c] = loss;
     }
-    force[c] = f;
-    torque[c] = t;
-  });
-  if (local)
+  }
+  force[c] = f;
+  torque[c] = t;
+}
+
+void World::Impl::reduceForces(double kick_dt) {
+  const int nc = numClumps();
+  if (any_local_damping) clump_loss.assign(static_cast<size_t>(nc), 0.0);
+  if (kick_dt > 0.0) {
+    parallelFor(nc, threads, [&](int c) {
+      reduceClump(c);
+      kickClump(c, kick_dt);
+    });
+  } else {
+    parallelFor(nc, threads, [&](int c) { reduceClump(c); });
+  }
+  if (any_local_damping)
     for (int c = 0; c < nc; ++c) dissipated_damping += clump_loss[c];
 
   // Wall totals in wall-pair order.
   for (auto& w : walls) w.force.setZero();
   std::fill(wall_contacts.begin(), wall_contacts.end(), 0);
   std::fill(wall_kn.begin(), wall_kn.end(), 0.0);
+  std::fill(wall_spring.begin(), wall_spring.end(), 0.0);
   const int nmat = static_cast<int>(materials.size());
   for (size_t p = 0; p < wpair_s.size(); ++p) {
     if (!wpair_active[p]) continue;
@@ -350,6 +358,7 @@ void World::Impl::reduceForces() {
     else
       LinearLaw::stiffness(pp, sph_rad[s], 0.0, kn, kt);
     wall_kn[static_cast<size_t>(w)] += kn;
+    wall_spring[static_cast<size_t>(w)] += kn * 2.0 * wpair_force[p].half_overlap;
   }
   for (size_t w = 0; w < walls.size(); ++w)
     if (wall_contacts[w] > 0) wall_kn[w] /= wall_contacts[w];

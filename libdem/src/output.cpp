@@ -46,7 +46,8 @@ void writeAndFlush(std::FILE* file, const std::string& text, const std::string& 
     throw Error(path + ": write failed: " + std::strerror(errno));
 }
 
-/// Opens a streaming CSV. Fresh runs start it with the header; resumed runs keep its rows up to `resume_step`.
+/// Opens a streaming CSV. Fresh runs start it with the header; resumed runs keep its rows up to
+/// `resume_step`.
 std::FILE* openCsv(const std::string& path, const char* header, std::int64_t resume_step) {
   if (resume_step >= 0 && fs::exists(path)) {
     std::ifstream in(path, std::ios::binary);

@@ -50,8 +50,7 @@ struct EnergyMonitor {
     reference = balance(e);
     potential0 = e.potential_gravity;
     double weight_scale = 0.0;
-    for (int s = 0; s < world.numSpheres(); ++s)
-      weight_scale = std::max(weight_scale, world.sphereRadius(s));
+    for (int s = 0; s < world.numSpheres(); ++s) weight_scale = std::max(weight_scale, world.sphereRadius(s));
     double total_mass = 0.0;
     for (ClumpId c = 0; c < world.numClumps(); ++c) total_mass += world.mass(c);
     floor = 1e-9 * std::abs(reference) + 1e-6 * total_mass * 9.81 * weight_scale + 1e-300;
@@ -96,13 +95,14 @@ CheckpointHeader loadRunCheckpoint(World& world, const std::string& path) {
   if (!in) throw Error(path + ": cannot open the checkpoint");
   std::string line;
   if (!std::getline(in, line) || line != kCheckpointMagic)
-    throw Error(path + ": not a clumpkit run checkpoint (first line is not \"" + std::string(kCheckpointMagic) +
-                "\")");
+    throw Error(path + ": not a clumpkit run checkpoint (first line is not \"" +
+                std::string(kCheckpointMagic) + "\")");
   CheckpointHeader h;
   std::string word, w1, w2, w3, w4;
   std::getline(in, line);
   std::istringstream step_line(line);
-  if (!(step_line >> word >> h.step) || word != "step") throw Error(path + ": damaged checkpoint header (step)");
+  if (!(step_line >> word >> h.step) || word != "step")
+    throw Error(path + ": damaged checkpoint header (step)");
   std::getline(in, line);
   std::istringstream counts(line);
   if (!(counts >> word >> h.clumps >> w1 >> h.spheres >> w2 >> h.walls))
@@ -118,17 +118,17 @@ CheckpointHeader loadRunCheckpoint(World& world, const std::string& path) {
   if (!std::getline(in, line) || line != "world") throw Error(path + ": damaged checkpoint header");
   if (h.clumps != world.numClumps() || h.spheres != world.numSpheres() || h.walls != world.numWalls())
     throw Error(path + ": checkpoint of a different scene (" + std::to_string(h.clumps) + " clumps, " +
-                std::to_string(h.spheres) + " spheres, " + std::to_string(h.walls) + " walls; the scene has " +
-                std::to_string(world.numClumps()) + ", " + std::to_string(world.numSpheres()) + ", " +
-                std::to_string(world.numWalls()) + ")");
+                std::to_string(h.spheres) + " spheres, " + std::to_string(h.walls) +
+                " walls; the scene has " + std::to_string(world.numClumps()) + ", " +
+                std::to_string(world.numSpheres()) + ", " + std::to_string(world.numWalls()) + ")");
   try {
     world.loadCheckpoint(in);
   } catch (const Error& e) {
     throw Error(path + ": " + e.what());
   }
   if (world.stepCount() != h.step)
-    throw Error(path + ": checkpoint header says step " + std::to_string(h.step) + " but the state is at step " +
-                std::to_string(world.stepCount()));
+    throw Error(path + ": checkpoint header says step " + std::to_string(h.step) +
+                " but the state is at step " + std::to_string(world.stepCount()));
   return h;
 }
 
@@ -168,9 +168,10 @@ std::string likelyCause(const Scene& scene, const World& world, ClumpId clump) {
   if (clump >= 0 && clump < world.numClumps()) {
     const double speed = world.velocity(clump).norm();
     if (std::isfinite(speed) && material_text.size() > 0)
-      return "contact too soft or impact too fast: clump " + std::to_string(clump) + " moves at " + number(speed) +
-             " m/s against " + material_text + mass_text +
-             " (the overlap grows like speed x sqrt(mass / stiffness)); raise the stiffness or lower the speed";
+      return "contact too soft or impact too fast: clump " + std::to_string(clump) + " moves at " +
+             number(speed) + " m/s against " + material_text + mass_text +
+             " (the overlap grows like speed x sqrt(mass / stiffness)); raise the stiffness or lower the "
+             "speed";
   }
   return "time step " + number(dt) + " s against the stability estimate " + number(stable) +
          " s; check the initial state (overlapping clumps, extreme velocities)";
@@ -189,8 +190,8 @@ RunResult runScene(const Scene& scene, const RunOptions& options) {
     log("time step: auto = " + number(result.time_step) + " s (stability estimate " +
         number(result.stable_time_step) + " s, safety " + number(scene.world.time_step_safety) + ")");
   } else {
-    log("time step: " + number(result.time_step) + " s (stability estimate " + number(result.stable_time_step) +
-        " s)");
+    log("time step: " + number(result.time_step) + " s (stability estimate " +
+        number(result.stable_time_step) + " s)");
     if (result.time_step > result.stable_time_step)
       log("warning: time step " + number(result.time_step) + " s is above the stability estimate " +
           number(result.stable_time_step) + " s; the run may blow up (try \"time_step\": \"auto\")");
@@ -236,8 +237,8 @@ RunResult runScene(const Scene& scene, const RunOptions& options) {
     }
     if (stats.max_overlap_ratio > max_overlap) {
       fail("step " + std::to_string(n) + ": clump " + std::to_string(stats.bad_clump) + " overlaps by " +
-           number(stats.max_overlap_ratio) + " of a sphere radius (limit max_overlap_ratio " + number(max_overlap) +
-           "); likely cause: " + likelyCause(scene, world, stats.bad_clump));
+           number(stats.max_overlap_ratio) + " of a sphere radius (limit max_overlap_ratio " +
+           number(max_overlap) + "); likely cause: " + likelyCause(scene, world, stats.bad_clump));
     }
     const bool output_now = any_output && (n % out.every == 0 || n == total || result.failed);
     if (output_now || n % check_every == 0) {
@@ -246,9 +247,10 @@ RunResult runScene(const Scene& scene, const RunOptions& options) {
         if (const double growth = monitor.growth(e, scene.failure.energy_growth_limit); growth > 0.0) {
           const ClumpId clump = fastestClump(world);
           fail("step " + std::to_string(n) + ": energy grew by " + number(growth) +
-               " J without work input (limit energy_growth_limit " + number(scene.failure.energy_growth_limit) +
-               " x largest mechanical energy " + number(monitor.scale) + " J); fastest clump " +
-               std::to_string(clump) + "; likely cause: " + likelyCause(scene, world, clump));
+               " J without work input (limit energy_growth_limit " +
+               number(scene.failure.energy_growth_limit) + " x largest mechanical energy " +
+               number(monitor.scale) + " J); fastest clump " + std::to_string(clump) +
+               "; likely cause: " + likelyCause(scene, world, clump));
         }
         monitor.observe(e);
       }
@@ -264,9 +266,10 @@ RunResult runScene(const Scene& scene, const RunOptions& options) {
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const double steps = static_cast<double>(result.steps_done - result.first_step);
   if (result.seconds > 0.0 && steps > 0.0)
-    log("ran " + std::to_string(result.steps_done - result.first_step) + " steps in " + number(result.seconds) +
-        " s: " + number(steps * world.numSpheres() / result.seconds) + " sphere-steps/s on " +
-        std::to_string(options.threads > 0 ? options.threads : scene.world.threads) + " thread(s)");
+    log("ran " + std::to_string(result.steps_done - result.first_step) + " steps in " +
+        number(result.seconds) + " s: " + number(steps * world.numSpheres() / result.seconds) +
+        " sphere-steps/s on " + std::to_string(options.threads > 0 ? options.threads : scene.world.threads) +
+        " thread(s)");
   return result;
 }
 

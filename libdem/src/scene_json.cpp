@@ -43,7 +43,7 @@ std::string pointerChild(const std::string& parent, std::size_t index) {
 
 /// Reads one JSON document, remembering its name for messages.
 class Reader {
-public:
+ public:
   explicit Reader(std::string file) : file_(std::move(file)) {}
 
   [[noreturn]] void fail(const std::string& pointer, const std::string& message) const {
@@ -172,7 +172,7 @@ public:
     return out.str();
   }
 
-private:
+ private:
   std::string file_;
 };
 
@@ -248,9 +248,10 @@ ClumpShapeDef readClumpTemplateFile(const std::string& path, const std::string& 
   }
   if (units.empty()) {
     if (scene)
-      r.fail("/source/units", "missing: the template's length units are unknown; add \"units\": \"mm\" (or \"m\", "
-                              "\"cm\") to the template entry " +
-                                  scene_pointer + " in " + scene->file());
+      r.fail("/source/units",
+             "missing: the template's length units are unknown; add \"units\": \"mm\" (or \"m\", "
+             "\"cm\") to the template entry " +
+                 scene_pointer + " in " + scene->file());
     r.fail("/source/units", "missing: the template's length units are unknown");
   }
   const double scale = unitScale(units);
@@ -260,17 +261,19 @@ ClumpShapeDef readClumpTemplateFile(const std::string& path, const std::string& 
   shape.spheres = readSpheres(r, r.require(doc, "", "spheres"), "/spheres", scale);
   if (const json* mp = r.find(doc, "mass_properties")) {
     r.object(*mp, "/mass_properties");
-    shape.volume =
-        r.positive(r.require(*mp, "/mass_properties", "volume"), "/mass_properties/volume") * std::pow(scale, 3);
-    shape.centroid = r.vec3(r.require(*mp, "/mass_properties", "centroid"), "/mass_properties/centroid") * scale;
-    shape.inertia_per_density =
-        r.inertia(r.require(*mp, "/mass_properties", "inertia_per_density"), "/mass_properties/inertia_per_density") *
-        std::pow(scale, 5);
+    shape.volume = r.positive(r.require(*mp, "/mass_properties", "volume"), "/mass_properties/volume") *
+                   std::pow(scale, 3);
+    shape.centroid =
+        r.vec3(r.require(*mp, "/mass_properties", "centroid"), "/mass_properties/centroid") * scale;
+    shape.inertia_per_density = r.inertia(r.require(*mp, "/mass_properties", "inertia_per_density"),
+                                          "/mass_properties/inertia_per_density") *
+                                std::pow(scale, 5);
   }
   return shape;
 }
 
-MaterialDef readMaterial(const Reader& r, const json& value, const std::string& pointer, const std::string& name) {
+MaterialDef readMaterial(const Reader& r, const json& value, const std::string& pointer,
+                         const std::string& name) {
   r.object(value, pointer);
   MaterialDef m;
   m.name = name;
@@ -294,10 +297,12 @@ MaterialDef readMaterial(const Reader& r, const json& value, const std::string& 
                  "rolling_friction", "local_damping"});
   auto field = [&](const char* key) { return pointerChild(pointer, key); };
   m.density = r.positive(r.require(value, pointer, "density"), field("density"));
-  if (const json* v = r.find(value, "normal_stiffness")) m.normal_stiffness = r.positive(*v, field("normal_stiffness"));
+  if (const json* v = r.find(value, "normal_stiffness"))
+    m.normal_stiffness = r.positive(*v, field("normal_stiffness"));
   if (const json* v = r.find(value, "tangential_stiffness"))
     m.tangential_stiffness = r.nonNegative(*v, field("tangential_stiffness"));
-  if (const json* v = r.find(value, "youngs_modulus")) m.youngs_modulus = r.positive(*v, field("youngs_modulus"));
+  if (const json* v = r.find(value, "youngs_modulus"))
+    m.youngs_modulus = r.positive(*v, field("youngs_modulus"));
   if (const json* v = r.find(value, "poisson_ratio")) {
     m.poisson_ratio = r.number(*v, field("poisson_ratio"));
     if (!(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5))
@@ -309,16 +314,18 @@ MaterialDef readMaterial(const Reader& r, const json& value, const std::string& 
     if (!(m.restitution > 0.0 && m.restitution <= 1.0))
       r.fail(field("restitution"), "must be in (0, 1] (1 = elastic)");
   }
-  if (const json* v = r.find(value, "rolling_friction")) m.rolling_friction = r.nonNegative(*v, field("rolling_friction"));
+  if (const json* v = r.find(value, "rolling_friction"))
+    m.rolling_friction = r.nonNegative(*v, field("rolling_friction"));
   if (const json* v = r.find(value, "local_damping")) {
     m.local_damping = r.number(*v, field("local_damping"));
-    if (!(m.local_damping >= 0.0 && m.local_damping < 1.0)) r.fail(field("local_damping"), "must be in [0, 1)");
+    if (!(m.local_damping >= 0.0 && m.local_damping < 1.0))
+      r.fail(field("local_damping"), "must be in [0, 1)");
   }
   return m;
 }
 
-ClumpShapeDef readTemplate(const Reader& r, const json& value, const std::string& pointer, const std::string& name,
-                           const std::string& base_dir) {
+ClumpShapeDef readTemplate(const Reader& r, const json& value, const std::string& pointer,
+                           const std::string& name, const std::string& base_dir) {
   r.object(value, pointer);
   auto field = [&](const char* key) { return pointerChild(pointer, key); };
   const json* file = r.find(value, "file");
@@ -330,7 +337,8 @@ ClumpShapeDef readTemplate(const Reader& r, const json& value, const std::string
     std::string units;
     if (const json* u = r.find(value, "units")) {
       units = r.string(*u, field("units"));
-      if (unitScale(units) == 0.0) r.fail(field("units"), "unknown units \"" + units + "\" (known: m, cm, mm, um)");
+      if (unitScale(units) == 0.0)
+        r.fail(field("units"), "unknown units \"" + units + "\" (known: m, cm, mm, um)");
     }
     fs::path path = fs::path(relative);
     if (path.is_relative()) path = fs::path(base_dir) / path;
@@ -351,7 +359,8 @@ ClumpShapeDef readTemplate(const Reader& r, const json& value, const std::string
     // Without a file the union of the spheres is the only other source, so a partial override is ambiguous.
     const char* missing = !mass ? "mass" : (!centroid ? "centroid" : "inertia");
     r.fail(pointerChild(pointer, missing),
-           "missing: inline templates override \"mass\", \"centroid\" and \"inertia\" together (or none of them)");
+           "missing: inline templates override \"mass\", \"centroid\" and \"inertia\" together (or none of "
+           "them)");
   }
   if (centroid) shape.centroid = r.vec3(*centroid, field("centroid"));
   if (mass) {
@@ -426,7 +435,8 @@ WallDef readWall(const Reader& r, const json& value, const std::string& pointer,
       wall.angular_velocity = r.vec3(r.require(*motion, mp, "angular_velocity"), mfield("angular_velocity"));
     } else if (kind == "servo") {
       r.allowOnly(*motion, mp, {"type", "target_force", "target_pressure", "area", "gain", "max_speed"});
-      if (wall.type == WallType::Cylinder) r.fail(mfield("type"), "servo control is for plane and disk walls");
+      if (wall.type == WallType::Cylinder)
+        r.fail(mfield("type"), "servo control is for plane and disk walls");
       wall.motion = WallMotion::Servo;
       const json* force = r.find(*motion, "target_force");
       const json* pressure = r.find(*motion, "target_pressure");
@@ -449,7 +459,8 @@ WallDef readWall(const Reader& r, const json& value, const std::string& pointer,
         wall.servo_gain = r.number(*g, mfield("gain"));
         if (!(wall.servo_gain > 0.0 && wall.servo_gain < 1.0)) r.fail(mfield("gain"), "must be in (0, 1)");
       }
-      if (const json* s = r.find(*motion, "max_speed")) wall.servo_max_speed = r.positive(*s, mfield("max_speed"));
+      if (const json* s = r.find(*motion, "max_speed"))
+        wall.servo_max_speed = r.positive(*s, mfield("max_speed"));
     } else {
       r.fail(mfield("type"), "must be \"fixed\", \"velocity\", \"rotation\" or \"servo\"");
     }
@@ -498,7 +509,8 @@ Scene parseScene(const std::string& json_text, const std::string& file, const st
     if (dt.get<std::string>() != "auto") r.fail("/time_step", "must be a positive number (s) or \"auto\"");
     scene.world.time_step = 0.0;
   } else {
-    if (!dt.is_number() || !(dt.get<double>() > 0.0)) r.fail("/time_step", "must be a positive number (s) or \"auto\"");
+    if (!dt.is_number() || !(dt.get<double>() > 0.0))
+      r.fail("/time_step", "must be a positive number (s) or \"auto\"");
     scene.world.time_step = dt.get<double>();
   }
   const json* steps = r.find(doc, "steps");
@@ -511,7 +523,8 @@ Scene parseScene(const std::string& json_text, const std::string& file, const st
   else
     r.fail("/steps", "missing required key (or give \"duration\" in seconds)");
 
-  if (const json* v = r.find(doc, "threads")) scene.world.threads = static_cast<int>(r.positiveInteger(*v, "/threads"));
+  if (const json* v = r.find(doc, "threads"))
+    scene.world.threads = static_cast<int>(r.positiveInteger(*v, "/threads"));
   if (const json* v = r.find(doc, "time_step_safety")) {
     scene.world.time_step_safety = r.positive(*v, "/time_step_safety");
     if (scene.world.time_step_safety > 1.0) r.fail("/time_step_safety", "must be in (0, 1]");
@@ -529,7 +542,8 @@ Scene parseScene(const std::string& json_text, const std::string& file, const st
   if (materials.empty()) r.fail("/materials", "must define at least one material");
   for (const auto& item : materials.items()) {
     material_ids[item.key()] = static_cast<MaterialId>(scene.materials.size());
-    scene.materials.push_back(readMaterial(r, item.value(), pointerChild("/materials", item.key()), item.key()));
+    scene.materials.push_back(
+        readMaterial(r, item.value(), pointerChild("/materials", item.key()), item.key()));
   }
 
   std::map<std::string, ShapeId> shape_ids;
@@ -556,7 +570,8 @@ Scene parseScene(const std::string& json_text, const std::string& file, const st
     if (m == material_ids.end()) r.fail(pointerChild(p, "material"), "unknown material \"" + material + "\"");
     clump.material = m->second;
     clump.position = r.vec3(r.require(c, p, "position"), pointerChild(p, "position"));
-    if (const json* v = r.find(c, "orientation")) clump.orientation = readOrientation(r, *v, pointerChild(p, "orientation"));
+    if (const json* v = r.find(c, "orientation"))
+      clump.orientation = readOrientation(r, *v, pointerChild(p, "orientation"));
     if (const json* v = r.find(c, "velocity")) clump.velocity = r.vec3(*v, pointerChild(p, "velocity"));
     if (const json* v = r.find(c, "angular_velocity"))
       clump.angular_velocity = r.vec3(*v, pointerChild(p, "angular_velocity"));
@@ -605,7 +620,8 @@ World buildWorld(const Scene& scene, int threads) {
   }();
   for (const MaterialDef& m : scene.materials)
     wrap(pointerChild("/materials", m.name), [&] { world.addMaterial(m); });
-  for (const ClumpShapeDef& s : scene.shapes) wrap(pointerChild("/templates", s.name), [&] { world.addShape(s); });
+  for (const ClumpShapeDef& s : scene.shapes)
+    wrap(pointerChild("/templates", s.name), [&] { world.addShape(s); });
   for (std::size_t i = 0; i < scene.clumps.size(); ++i)
     wrap(pointerChild("/clumps", i), [&] { world.addClump(scene.clumps[i]); });
   for (std::size_t i = 0; i < scene.walls.size(); ++i)

@@ -43,7 +43,9 @@ struct Grid {
   std::string xml() const {
     std::string out;
     out.reserve(128 + points.size() * 120);
-    out += "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n";
+    out +=
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" "
+        "byte_order=\"LittleEndian\">\n";
     out += "  <UnstructuredGrid>\n    <Piece NumberOfPoints=\"" + std::to_string(points.size()) +
            "\" NumberOfCells=\"" + std::to_string(cells.size()) + "\">\n";
     out += "      <Points>\n        <DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
@@ -59,8 +61,10 @@ struct Grid {
       offsets += std::to_string(offset) + '\n';
       types += std::to_string(cell_types[c]) + '\n';
     }
-    out += "        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n" + offsets;
-    out += "        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n" + types;
+    out += "        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n" +
+           offsets;
+    out +=
+        "        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n" + types;
     out += "        </DataArray>\n      </Cells>\n";
     appendData(out, "PointData", point_data);
     appendData(out, "CellData", cell_data);
@@ -71,8 +75,8 @@ struct Grid {
   static void appendData(std::string& out, const char* tag, const std::vector<Array>& arrays) {
     out += std::string("      <") + tag + ">\n";
     for (const Array& a : arrays) {
-      out += "        <DataArray type=\"" + std::string(a.integer ? "Int32" : "Float64") + "\" Name=\"" + a.name +
-             "\" NumberOfComponents=\"" + std::to_string(a.components) + "\" format=\"ascii\">\n";
+      out += "        <DataArray type=\"" + std::string(a.integer ? "Int32" : "Float64") + "\" Name=\"" +
+             a.name + "\" NumberOfComponents=\"" + std::to_string(a.components) + "\" format=\"ascii\">\n";
       for (std::size_t i = 0; i < a.values.size(); ++i) {
         if (a.integer)
           out += std::to_string(static_cast<long long>(a.values[i])) + ' ';
@@ -86,7 +90,9 @@ struct Grid {
   }
 };
 
-void pushVec(std::vector<double>& values, const Vec3& v) { values.insert(values.end(), {v.x(), v.y(), v.z()}); }
+void pushVec(std::vector<double>& values, const Vec3& v) {
+  values.insert(values.end(), {v.x(), v.y(), v.z()});
+}
 
 /// Two unit vectors completing `n` to an orthonormal basis.
 void tangentBasis(const Vec3& n, Vec3* u, Vec3* v) {
@@ -100,8 +106,8 @@ void tangentBasis(const Vec3& n, Vec3* u, Vec3* v) {
 std::string particlesVtu(const World& world) {
   Grid grid;
   const int n = world.numSpheres();
-  Grid::Array radius{"radius", 1, false, {}}, clump{"clump_id", 1, true, {}}, velocity{"velocity", 3, false, {}},
-      force{"force", 3, false, {}};
+  Grid::Array radius{"radius", 1, false, {}}, clump{"clump_id", 1, true, {}},
+      velocity{"velocity", 3, false, {}}, force{"force", 3, false, {}};
   std::vector<Vec3> sphere_force(static_cast<std::size_t>(n), Vec3::Zero());
   for (const ContactInfo& c : world.contacts()) {
     if (c.sphere_a >= 0 && c.sphere_a < n) sphere_force[static_cast<std::size_t>(c.sphere_a)] += c.force;

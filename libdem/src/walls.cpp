@@ -34,7 +34,9 @@ void World::Impl::updateServos() {
   for (size_t k = 0; k < walls.size(); ++k) {
     WallState& w = walls[k];
     if (w.def.motion != WallMotion::Servo) continue;
-    const double pushed = -w.force.dot(w.normal);  // the particles press the wall against its normal
+    // The spring part of the wall contacts: the dashpots respond to the wall's own speed and would make
+    // the control loop chatter (G c >> 1); at rest both are the same force.
+    const double pushed = wall_spring[k];
     double speed = w.def.servo_max_speed;
     if (wall_contacts[k] > 0 && wall_kn[k] > 0.0) {
       const double gain = w.def.servo_gain / (wall_kn[k] * wall_contacts[k] * dt);
@@ -57,7 +59,8 @@ double World::Impl::wallMoveBound(int k, const Vec3& lo, const Vec3& hi) const {
   if (dn == 0.0) return dp + dr;
   double far = 0.0;
   for (int corner = 0; corner < 8; ++corner) {
-    const Vec3 x((corner & 1) ? hi.x() : lo.x(), (corner & 2) ? hi.y() : lo.y(), (corner & 4) ? hi.z() : lo.z());
+    const Vec3 x((corner & 1) ? hi.x() : lo.x(), (corner & 2) ? hi.y() : lo.y(),
+                 (corner & 4) ? hi.z() : lo.z());
     far = std::max(far, (x - then.point).norm());
   }
   return dp + 2.0 * dn * (far + now.def.radius) + dr;

@@ -23,12 +23,13 @@ std::string label(const std::string& kind, int index, const std::string& name) {
   return os.str();
 }
 
-
 /// Moments below this fraction of the largest are treated as zero (LAMMPS does the same).
 constexpr double kDegenerateMoment = 1e-7;
 
 using Clock = std::chrono::steady_clock;
-double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+double seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
 
 }  // namespace
 
@@ -62,12 +63,15 @@ MaterialId World::addMaterial(const MaterialDef& def) {
     nonNegative(def.tangential_stiffness, "tangential_stiffness");
   } else {
     positive(def.youngs_modulus, "youngs_modulus");
-    if (!(def.poisson_ratio > -1.0 && def.poisson_ratio < 0.5)) throw Error(what + ": poisson_ratio must be in (-1, 0.5)");
+    if (!(def.poisson_ratio > -1.0 && def.poisson_ratio < 0.5))
+      throw Error(what + ": poisson_ratio must be in (-1, 0.5)");
   }
   nonNegative(def.friction, "friction");
-  if (!(def.restitution > 0.0 && def.restitution <= 1.0)) throw Error(what + ": restitution must be in (0, 1]");
+  if (!(def.restitution > 0.0 && def.restitution <= 1.0))
+    throw Error(what + ": restitution must be in (0, 1]");
   nonNegative(def.rolling_friction, "rolling_friction");
-  if (!(def.local_damping >= 0.0 && def.local_damping < 1.0)) throw Error(what + ": local_damping must be in [0, 1)");
+  if (!(def.local_damping >= 0.0 && def.local_damping < 1.0))
+    throw Error(what + ": local_damping must be in [0, 1)");
   if (!m.materials.empty() && m.materials.front().contact != def.contact)
     throw Error(what + ": contact law differs from material 0; one scene uses one contact law");
   m.materials.push_back(def);
@@ -90,7 +94,8 @@ ShapeId World::addShape(const ClumpShapeDef& def) {
   Mat3 inertia;  // template frame, about the centroid (per density unless absolute)
   if (def.mass > 0.0) {
     if (!std::isfinite(def.mass)) throw Error(what + ": mass must be finite");
-    if (!finite(def.inertia) || !finite(def.centroid)) throw Error(what + ": inertia/centroid must be finite");
+    if (!finite(def.inertia) || !finite(def.centroid))
+      throw Error(what + ": inertia/centroid must be finite");
     if (def.inertia.isZero(0.0)) throw Error(what + ": mass is given, so inertia must be given too");
     shape.absolute = true;
     shape.mass = def.mass;
@@ -111,7 +116,8 @@ ShapeId World::addShape(const ClumpShapeDef& def) {
     shape.centroid_template = u.centroid;
     inertia = u.inertia;
   }
-  if ((inertia - inertia.transpose()).norm() > 1e-9 * inertia.norm()) throw Error(what + ": inertia is not symmetric");
+  if ((inertia - inertia.transpose()).norm() > 1e-9 * inertia.norm())
+    throw Error(what + ": inertia is not symmetric");
   inertia = 0.5 * (inertia + inertia.transpose());
   Eigen::SelfAdjointEigenSolver<Mat3> eig(inertia);
   Vec3 moments = eig.eigenvalues();  // ascending
@@ -233,6 +239,7 @@ WallId World::addWall(const WallDef& def) {
   m.walls.push_back(w);
   m.wall_contacts.push_back(0);
   m.wall_kn.push_back(0.0);
+  m.wall_spring.push_back(0.0);
   m.prepared = false;
   return static_cast<WallId>(m.walls.size() - 1);
 }
@@ -296,7 +303,7 @@ void World::Impl::prepare() {
   for (const auto& w : walls) keep_work.push_back(w.work);
   StepStats unused;
   computeContactForces(unused);
-  reduceForces();
+  reduceForces(0.0);
   dissipated_damping = keep_damping;
   dissipated_friction = keep_friction;
   for (size_t w = 0; w < walls.size(); ++w) walls[w].work = keep_work[w];
@@ -317,26 +324,22 @@ StepStats World::step() {
   if (!m.prepared) m.prepare();
   StepStats stats;
   const auto t0 = Clock::now();
-  m.kick(0.5 * m.dt);
-  m.drift();
-  m.updateSpheres();
+  m.kickDriftPlace();  // kick (dt/2), drift, member spheres refreshed; walls move
   const auto t1 = Clock::now();
-  if (m.needsRebuild()) {
+  if (m.needsRebuild()) {  // broad phase
     m.rebuildNeighbours();
     stats.rebuilt_neighbours = true;
   }
   const auto t2 = Clock::now();
-  m.computeContactForces(stats);
+  m.computeContactForces(stats);  // narrow phase and contact laws
   const auto t3 = Clock::now();
-  m.reduceForces();
+  m.reduceForces(0.5 * m.dt);  // forces per clump, then the second kick (dt/2) in the same pass
   m.updateServos();
-  const auto t4 = Clock::now();
-  m.kick(0.5 * m.dt);
   ++m.step;
   m.time = static_cast<double>(m.step) * m.dt;
   m.checkFinite(stats);
-  const auto t5 = Clock::now();
-  m.times.integrate += seconds(t0, t1) + seconds(t4, t5);
+  const auto t4 = Clock::now();
+  m.times.integrate += seconds(t0, t1);
   m.times.broad_phase += seconds(t1, t2);
   m.times.contacts += seconds(t2, t3);
   m.times.reduce += seconds(t3, t4);
@@ -473,7 +476,8 @@ void World::setVelocity(ClumpId id, const Vec3& velocity, const Vec3& angular_ve
 
 void World::setExternalLoad(ClumpId id, const Vec3& force, const Vec3& torque) {
   checkClump(*impl_, id);
-  if (!finite(force) || !finite(torque)) throw Error("clump " + std::to_string(id) + ": external load must be finite");
+  if (!finite(force) || !finite(torque))
+    throw Error("clump " + std::to_string(id) + ": external load must be finite");
   auto& m = *impl_;
   if (m.ext_force.size() != m.pos.size()) {
     m.ext_force.resize(m.pos.size(), Vec3::Zero());
@@ -495,7 +499,9 @@ int World::numNeighbourPairs() const { return static_cast<int>(impl_->pair_i.siz
 
 std::size_t World::memoryBytes() const {
   const auto& m = *impl_;
-  auto bytes = [](const auto& v) { return v.capacity() * sizeof(typename std::decay_t<decltype(v)>::value_type); };
+  auto bytes = [](const auto& v) {
+    return v.capacity() * sizeof(typename std::decay_t<decltype(v)>::value_type);
+  };
   std::size_t total = sizeof(Impl);
   total += bytes(m.materials) + bytes(m.shapes) + bytes(m.shape_body) + bytes(m.shape_radius);
   total += bytes(m.pos) + bytes(m.vel) + bytes(m.ang_mom) + bytes(m.omega) + bytes(m.force) + bytes(m.torque);
@@ -503,8 +509,10 @@ std::size_t World::memoryBytes() const {
   total += bytes(m.isotropic) + bytes(m.clump_shape) + bytes(m.clump_material) + bytes(m.clump_first);
   total += bytes(m.ref_pos) + bytes(m.ref_angle) + bytes(m.ext_force) + bytes(m.ext_torque);
   total += bytes(m.sph_pos) + bytes(m.sph_off) + bytes(m.sph_rad) + bytes(m.sph_clump);
-  total += bytes(m.walls) + bytes(m.wall_ref) + bytes(m.wall_contacts) + bytes(m.wall_kn) + bytes(m.pair_params);
-  total += bytes(m.pair_i) + bytes(m.pair_j) + bytes(m.owner_start) + bytes(m.pair_shear) + bytes(m.pair_roll);
+  total += bytes(m.walls) + bytes(m.wall_ref) + bytes(m.wall_contacts) + bytes(m.wall_kn) +
+           bytes(m.wall_spring) + bytes(m.pair_params);
+  total +=
+      bytes(m.pair_i) + bytes(m.pair_j) + bytes(m.owner_start) + bytes(m.pair_shear) + bytes(m.pair_roll);
   total += bytes(m.pair_active) + bytes(m.pair_force) + bytes(m.pair_roll_torque) + bytes(m.adj_start) +
            bytes(m.adj);
   total += bytes(m.wpair_s) + bytes(m.wpair_w) + bytes(m.wall_start) + bytes(m.wpair_shear) +

@@ -16,30 +16,30 @@ namespace clumpkit::dem {
 /// axes). Body coordinates of its member spheres live in World::Impl::shape_body / shape_radius.
 struct ShapeData {
   std::string name;
-  int first = 0, count = 0;       ///< range in shape_body / shape_radius
-  double volume = 0.0;            ///< m^3 (union of spheres or given)
+  int first = 0, count = 0;                 ///< range in shape_body / shape_radius
+  double volume = 0.0;                      ///< m^3 (union of spheres or given)
   Vec3 moments_per_density = Vec3::Zero();  ///< principal moments per unit density, m^5
-  bool absolute = false;          ///< mass and moments given, density unused
-  double mass = 0.0;              ///< kg when absolute
-  Vec3 moments = Vec3::Zero();    ///< kg m^2 when absolute
+  bool absolute = false;                    ///< mass and moments given, density unused
+  double mass = 0.0;                        ///< kg when absolute
+  Vec3 moments = Vec3::Zero();              ///< kg m^2 when absolute
   Quat principal_to_template = Quat::Identity();
   Vec3 centroid_template = Vec3::Zero();
-  double max_offset = 0.0;        ///< largest |body centre| of a member sphere
+  double max_offset = 0.0;  ///< largest |body centre| of a member sphere
 };
 
 /// Pair parameters for one material combination, mixed once when the scene is set up.
 struct PairParams {
-  double kn = 0.0, kt = 0.0;       ///< linear stiffness, N/m
+  double kn = 0.0, kt = 0.0;          ///< linear stiffness, N/m
   double e_star = 0.0, g_star = 0.0;  ///< Hertz effective moduli, Pa
   double friction = 0.0;
-  double zeta = 0.0;               ///< damping ratio from the restitution coefficient
-  double rolling = 0.0;            ///< EPSD rolling coefficient
+  double zeta = 0.0;     ///< damping ratio from the restitution coefficient
+  double rolling = 0.0;  ///< EPSD rolling coefficient
 };
 
 /// Per-pair force record written by the pair kernel and summed per clump in a fixed order.
 struct PairForce {
-  Vec3 force;      ///< on the first sphere (wall pairs: on the sphere)
-  Vec3 moment;     ///< n x force; the torque about a sphere centre is lever * moment
+  Vec3 force;   ///< on the first sphere (wall pairs: on the sphere)
+  Vec3 moment;  ///< n x force; the torque about a sphere centre is lever * moment
   double half_overlap;
 };
 
@@ -60,34 +60,35 @@ struct World::Impl {
 
   std::vector<MaterialDef> materials;
   std::vector<ShapeData> shapes;
-  std::vector<Vec3> shape_body;      ///< member sphere centres, principal frame
+  std::vector<Vec3> shape_body;  ///< member sphere centres, principal frame
   std::vector<double> shape_radius;
 
   // ---- per clump (SoA)
   std::vector<Vec3> pos, vel, ang_mom, omega, force, torque;
-  std::vector<Quat> orient;          ///< principal frame into world
+  std::vector<Quat> orient;  ///< principal frame into world
   std::vector<double> mass, inv_mass;
   std::vector<Vec3> moments, inv_moments;  ///< principal; inv = 0 for a dropped (degenerate) axis
   std::vector<std::uint8_t> isotropic;
   std::vector<ShapeId> clump_shape;
   std::vector<MaterialId> clump_material;
-  std::vector<int> clump_first;      ///< first member sphere
-  std::vector<Vec3> ref_pos;         ///< centre at the last neighbour rebuild
-  std::vector<double> ref_angle;     ///< bound on the rotation angle since the last rebuild
+  std::vector<int> clump_first;             ///< first member sphere
+  std::vector<Vec3> ref_pos;                ///< centre at the last neighbour rebuild
+  std::vector<double> ref_angle;            ///< bound on the rotation angle since the last rebuild
   std::vector<Vec3> ext_force, ext_torque;  ///< empty unless setExternalLoad was used
 
   // ---- per member sphere (SoA)
-  std::vector<Vec3> sph_pos;         ///< world position, refreshed after the drift
-  std::vector<Vec3> sph_off;         ///< world offset from the clump centre of mass
+  std::vector<Vec3> sph_pos;  ///< world position, refreshed after the drift
+  std::vector<Vec3> sph_off;  ///< world offset from the clump centre of mass
   std::vector<double> sph_rad;
   std::vector<ClumpId> sph_clump;
   double min_radius = 0.0, max_radius = 0.0;
 
   // ---- walls
   std::vector<WallState> walls;
-  std::vector<WallState> wall_ref;   ///< pose at the last neighbour rebuild
-  std::vector<int> wall_contacts;    ///< contacts on each wall at the last step
-  std::vector<double> wall_kn;       ///< mean normal stiffness of the wall contacts (servo gain)
+  std::vector<WallState> wall_ref;  ///< pose at the last neighbour rebuild
+  std::vector<int> wall_contacts;   ///< contacts on each wall at the last step
+  std::vector<double> wall_kn;      ///< mean normal stiffness of the wall contacts (servo gain)
+  std::vector<double> wall_spring;  ///< normal spring force of the wall contacts, N (servo input)
 
   // ---- contact model
   std::vector<PairParams> pair_params;  ///< nmat x nmat
@@ -98,9 +99,9 @@ struct World::Impl {
 
   // ---- sphere-sphere neighbour pairs, canonical order: by owner sphere, then by partner index
   std::vector<int> pair_i, pair_j;
-  std::vector<int> owner_start;     ///< per sphere, start of its owned pairs (size nspheres + 1)
-  std::vector<Vec3> pair_shear;     ///< tangential spring (friction on)
-  std::vector<Vec3> pair_roll;      ///< rolling spring (rolling on)
+  std::vector<int> owner_start;  ///< per sphere, start of its owned pairs (size nspheres + 1)
+  std::vector<Vec3> pair_shear;  ///< tangential spring (friction on)
+  std::vector<Vec3> pair_roll;   ///< rolling spring (rolling on)
   std::vector<std::uint8_t> pair_active;
   std::vector<PairForce> pair_force;
   std::vector<Vec3> pair_roll_torque;
@@ -108,7 +109,7 @@ struct World::Impl {
 
   // ---- sphere-wall pairs, ordered by sphere then wall
   std::vector<int> wpair_s, wpair_w;
-  std::vector<int> wall_start;      ///< per sphere (size nspheres + 1)
+  std::vector<int> wall_start;  ///< per sphere (size nspheres + 1)
   std::vector<Vec3> wpair_shear, wpair_roll;
   std::vector<std::uint8_t> wpair_active;
   std::vector<PairForce> wpair_force;
@@ -116,7 +117,7 @@ struct World::Impl {
   std::vector<Vec3> wpair_wall_vel;  ///< wall surface velocity at the contact (wall work)
 
   // ---- cell list scratch
-  double cell_radius = 0.0;         ///< radius the cell size is made for (larger spheres search wider)
+  double cell_radius = 0.0;  ///< radius the cell size is made for (larger spheres search wider)
   std::vector<int> cell_start, cell_items;
   std::vector<int> sphere_cell;
   std::vector<std::vector<int>> thread_pairs, thread_wpairs;
@@ -143,10 +144,12 @@ struct World::Impl {
   void resolveTimeStep();
   double clumpMassOf(int shape, int material, Vec3* moments) const;
 
-  // stages (integrate.cpp)
-  void kick(double half_dt);
-  void drift();
-  void applyLocalDamping();
+  // stages (integrate.cpp). Per-clump stages are fused into one pass over the clumps where they follow
+  // each other: kick + drift + member refresh, and force sum + kick.
+  void kickClump(int c, double half_dt);
+  void driftClump(int c);
+  void placeMembers(int c);
+  void kickDriftPlace();  ///< first half kick, drift, member-sphere refresh; then the walls move
   void updateSpheres();
   bool needsRebuild() const;
   void checkFinite(StepStats& stats) const;
@@ -156,7 +159,8 @@ struct World::Impl {
 
   // narrow phase and contact forces (narrow_phase.cpp)
   void computeContactForces(StepStats& stats);
-  void reduceForces();
+  void reduceClump(int c);
+  void reduceForces(double kick_dt);  ///< per-clump sums (then a kick of kick_dt if > 0), wall totals
 
   // walls (walls.cpp)
   void moveWalls();

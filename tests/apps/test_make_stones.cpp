@@ -74,9 +74,9 @@ TEST(MakeStones, WritesEveryKindAndFormatWithExactVolumes) {
 
 TEST(MakeStones, BadArgumentsExitWithTwo) {
   const fs::path dir = clumpkit::test::scratchDir("make_stones_bad");
-  for (const std::string& bad : {std::string("--kinds round"), std::string("--size 0"), std::string("--size 9:3"),
-                                 std::string("--formats stl,dwg"), std::string("--count 0"),
-                                 std::string("--size abc")}) {
+  for (const std::string& bad :
+       {std::string("--kinds round"), std::string("--size 0"), std::string("--size 9:3"),
+        std::string("--formats stl,dwg"), std::string("--count 0"), std::string("--size abc")}) {
     SCOPED_TRACE(bad);
     const auto r = runClumpkit("make-stones -o \"" + (dir / "x").string() + "\" " + bad);
     EXPECT_EQ(r.exit_code, 2) << r.output;

@@ -64,9 +64,12 @@ std::vector<std::string> split(const std::string& line) {
   std::string field;
   bool quoted = false;
   for (char c : line) {
-    if (c == '"') quoted = !quoted;
-    else if (c == ',' && !quoted) out.push_back(field), field.clear();
-    else field += c;
+    if (c == '"')
+      quoted = !quoted;
+    else if (c == ',' && !quoted)
+      out.push_back(field), field.clear();
+    else
+      field += c;
   }
   out.push_back(field);
   return out;
@@ -91,8 +94,8 @@ TEST(Mesh2Clump, EveryBadInputClassExitsWithTwoAndWritesNothing) {
   writeText(dir / "garbage.ply", "this is not a mesh\n\x01\x02\x03 at all\n");
   writeText(dir / "truncated.stl", good_stl.substr(0, good_stl.size() / 2));
   writeText(dir / "nan.obj", "v 0 0 0\nv 1 0 0\nv 0 nan 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
-  // A closed, consistently oriented but flat "solid": a square and its reverse.
-  writeText(dir / "flat.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\nf 1 3 2\nf 1 4 3\n");
+  // A closed "tetrahedron" whose four vertices lie in one plane: non-degenerate faces, zero volume.
+  writeText(dir / "flat.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
   {
     // Half a stone: a wide opening no hole filling may close.
     cc::Mesh open = stone;
@@ -101,17 +104,22 @@ TEST(Mesh2Clump, EveryBadInputClassExitsWithTwoAndWritesNothing) {
     for (Eigen::Index f = 0; f < stone.F.rows(); ++f)
       if (stone.V(stone.F(f, 0), 2) < zmid) keep.push_back(static_cast<int>(f));
     open.F.resize(static_cast<Eigen::Index>(keep.size()), 3);
-    for (std::size_t i = 0; i < keep.size(); ++i) open.F.row(static_cast<Eigen::Index>(i)) = stone.F.row(keep[i]);
+    for (std::size_t i = 0; i < keep.size(); ++i)
+      open.F.row(static_cast<Eigen::Index>(i)) = stone.F.row(keep[i]);
     cc::writeMesh(open, (dir / "open.ply").string());
   }
-  const std::size_t inputs = 8;
+  const std::size_t inputs = 7;
   expectOnlyInputs(dir, inputs);
 
   struct Case {
     std::string file, needle;  // needle: a word the message must contain (lower case), besides the file name
   };
-  const Case cases[] = {{"missing.stl", "no such file"}, {"empty.stl", "empty"},    {"garbage.ply", ""},
-                        {"truncated.stl", ""},           {"nan.obj", "nan"},        {"flat.obj", "volume"},
+  const Case cases[] = {{"missing.stl", "no such file"},
+                        {"empty.stl", "empty"},
+                        {"garbage.ply", ""},
+                        {"truncated.stl", ""},
+                        {"nan.obj", "nan"},
+                        {"flat.obj", "volume"},
                         {"open.ply", "wrap"}};
   for (const Case& c : cases) {
     SCOPED_TRACE(c.file);
@@ -120,16 +128,18 @@ TEST(Mesh2Clump, EveryBadInputClassExitsWithTwoAndWritesNothing) {
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_NE(r.output.find(c.file), std::string::npos) << "the message names the file: " << r.output;
     EXPECT_NE(lower(r.output).find("error"), std::string::npos) << r.output;
-    if (!c.needle.empty()) EXPECT_NE(lower(r.output).find(c.needle), std::string::npos) << r.output;
+    if (!c.needle.empty()) {
+      EXPECT_NE(lower(r.output).find(c.needle), std::string::npos) << r.output;
+    }
     EXPECT_FALSE(fs::exists(out));
   }
   expectOnlyInputs(dir, inputs);
 
   // Bad arguments are refused before anything is read or written.
   const std::string good = q(dir / "good.stl") + " -o " + q(dir / "good.json");
-  for (const std::string& bad : {std::string("--target-iou 1.5"), std::string("--min-radius 0.05dq"),
-                                 std::string("--min-radius -1"), std::string("--method magic"),
-                                 std::string("--export csv,abaqus"), std::string("--max-spheres 0")}) {
+  for (const std::string& bad :
+       {std::string("--target-iou 1.5"), std::string("--min-radius 0.05dq"), std::string("--min-radius -1"),
+        std::string("--method magic"), std::string("--export csv,abaqus"), std::string("--max-spheres 0")}) {
     SCOPED_TRACE(bad);
     const auto r = runClumpkit("mesh2clump " + good + " " + bad);
     EXPECT_EQ(r.exit_code, 2) << r.output;
@@ -222,13 +232,6 @@ TEST(Mesh2Clump, FolderModeConvertsEveryStoneAndReportsFailures) {
   EXPECT_TRUE(fs::exists(dir / "out1" / "sub" / "b.json"));
   EXPECT_TRUE(fs::exists(dir / "out1" / "sub" / "c.json"));
 
-  // Two threads: the same clumps (each stone's seed comes from its sorted index, not from the schedule).
-  ASSERT_EQ(runFolder(dir / "out2", 2).exit_code, 0);
-  for (const char* name : {"a.json", "sub/b.json", "sub/c.json"})
-    EXPECT_EQ(nlohmann::json::parse(readText(dir / "out1" / name))["spheres"],
-              nlohmann::json::parse(readText(dir / "out2" / name))["spheres"])
-        << name;
-
   // A bad stone is reported in its row and does not stop the others; the exit code is then 2.
   writeText(in / "sub" / "broken.stl", "solid nothing\nendsolid\n");
   const auto bad = runFolder(dir / "out3", 2);
@@ -249,6 +252,12 @@ TEST(Mesh2Clump, FolderModeConvertsEveryStoneAndReportsFailures) {
   EXPECT_EQ(errors, 1);
   EXPECT_EQ(oks, 3);
   EXPECT_FALSE(fs::exists(dir / "out3" / "sub" / "broken.json"));
+  // On two threads a.stl and sub/b.obj keep their sorted indices (0, 1; "sub/b.obj" < "sub/broken.stl") and
+  // so their seeds: the same clumps as on one thread.
+  for (const char* name : {"a.json", "sub/b.json"})
+    EXPECT_EQ(nlohmann::json::parse(readText(dir / "out1" / name))["spheres"],
+              nlohmann::json::parse(readText(dir / "out3" / name))["spheres"])
+        << name;
 }
 
 TEST(Mesh2Clump, SweepWritesCsvAndSvgForEveryGenerator) {
@@ -280,7 +289,8 @@ TEST(Mesh2Clump, SweepWritesCsvAndSvgForEveryGenerator) {
   for (const char* method : {"default", "edt", "ferellec", "favier"})
     EXPECT_NE(svg.find(std::string(">") + method + "<"), std::string::npos) << method;
   std::size_t polylines = 0;
-  for (auto at = svg.find("<polyline"); at != std::string::npos; at = svg.find("<polyline", at + 1)) ++polylines;
+  for (auto at = svg.find("<polyline"); at != std::string::npos; at = svg.find("<polyline", at + 1))
+    ++polylines;
   EXPECT_GE(polylines, 9u) << "IoU, Hausdorff and seconds panels, one line per generator";
   EXPECT_TRUE(fs::exists(dir / "s.json"));
 }

@@ -24,7 +24,9 @@ std::string readFile(const fs::path& path) {
   return text.str();
 }
 
-int lineCount(const std::string& text) { return static_cast<int>(std::count(text.begin(), text.end(), '\n')); }
+int lineCount(const std::string& text) {
+  return static_cast<int>(std::count(text.begin(), text.end(), '\n'));
+}
 
 std::string quoted(const fs::path& path) { return "\"" + path.string() + "\""; }
 
@@ -51,16 +53,17 @@ fs::path writeScene(const fs::path& dir, const json& scene, const std::string& n
 
 TEST(RunCommand, ExampleSceneRunsAndWritesEveryOutput) {
   const fs::path dir = scratchDir("run_example");
-  const auto result = runClumpkit("run " + quoted(clumpkit::test::sourceDir() / "data/scenes/drop.json") + " -o " +
-                                  quoted(dir / "out"));
+  const auto result = runClumpkit("run " + quoted(clumpkit::test::sourceDir() / "data/scenes/drop.json") +
+                                  " -o " + quoted(dir / "out"));
   ASSERT_EQ(result.exit_code, 0) << result.output;
   EXPECT_NE(result.output.find("time step: auto = "), std::string::npos) << result.output;
   const std::string energy = readFile(dir / "out/energy.csv");
   ASSERT_FALSE(energy.empty());
-  EXPECT_EQ(energy.substr(0, energy.find('\n')),
-            "step,time,kinetic_translational,kinetic_rotational,potential_gravity,elastic,dissipated_damping,"
-            "dissipated_friction,wall_work,momentum_x,momentum_y,momentum_z,angular_momentum_x,angular_momentum_y,"
-            "angular_momentum_z");
+  EXPECT_EQ(
+      energy.substr(0, energy.find('\n')),
+      "step,time,kinetic_translational,kinetic_rotational,potential_gravity,elastic,dissipated_damping,"
+      "dissipated_friction,wall_work,momentum_x,momentum_y,momentum_z,angular_momentum_x,angular_momentum_y,"
+      "angular_momentum_z");
   EXPECT_GT(lineCount(energy), 10);
   EXPECT_GT(lineCount(readFile(dir / "out/trajectory.csv")), 4 * 10);
   for (const char* file : {"particles.pvd", "walls.pvd", "contacts.pvd", "checkpoint.bin"})
@@ -126,6 +129,27 @@ TEST(RunCommand, UnstableTimeStepStopsWithExitThreeAndKeepsOutputs) {
   EXPECT_NE(pvd.find("</VTKFile>"), std::string::npos);
 }
 
+TEST(RunCommand, OverlapBeyondTheLimitStopsWithExitThree) {
+  const fs::path dir = scratchDir("run_overlap");
+  json scene = dropScene(20000, 100, 0);
+  // Very soft contacts hit fast: the overlap would reach several radii (speed x sqrt(mass / stiffness)).
+  scene["materials"]["stone"]["normal_stiffness"] = 50.0;
+  scene["materials"]["stone"]["tangential_stiffness"] = 25.0;
+  scene["time_step"] = "auto";
+  scene["clumps"] = json::array({scene["clumps"][0]});
+  scene["clumps"][0]["position"] = {0, 0, 0.006};
+  scene["clumps"][0]["velocity"] = {0, 0, -3};
+  const auto result = runClumpkit("run " + quoted(writeScene(dir, scene)) + " -o " + quoted(dir / "out"));
+  ASSERT_EQ(result.exit_code, 3) << result.output;
+  EXPECT_NE(result.output.find("clump 0 overlaps by"), std::string::npos) << result.output;
+  EXPECT_NE(result.output.find("max_overlap_ratio 0.5"), std::string::npos) << result.output;
+  EXPECT_NE(result.output.find("contact too soft or impact too fast"), std::string::npos) << result.output;
+  // The failing state is written as the last row, for a look at what went wrong.
+  const std::string energy = readFile(dir / "out/energy.csv");
+  EXPECT_GE(lineCount(energy), 2);
+  EXPECT_EQ(energy.back(), '\n');
+}
+
 TEST(RunCommand, ResumeFromCheckpointEqualsTheUninterruptedRunByteForByte) {
   const fs::path dir = scratchDir("run_resume");
   const fs::path scene = writeScene(dir, dropScene(3500, 250, 1000));
@@ -152,33 +176,40 @@ TEST(RunCommand, ResumeFromCheckpointEqualsTheUninterruptedRunByteForByte) {
   // A checkpoint of another scene is refused (exit 2).
   json other = dropScene(3500, 250, 1000);
   other["clumps"].erase(0);
-  result = runClumpkit("run " + quoted(writeScene(dir, other, "other.json")) + " -o " + quoted(dir / "other") +
-                       " --resume " + quoted(dir / "full/checkpoint.bin"));
+  result = runClumpkit("run " + quoted(writeScene(dir, other, "other.json")) + " -o " +
+                       quoted(dir / "other") + " --resume " + quoted(dir / "full/checkpoint.bin"));
   EXPECT_EQ(result.exit_code, 2) << result.output;
   EXPECT_NE(result.output.find("checkpoint of a different scene"), std::string::npos) << result.output;
 }
 
 TEST(RunCommand, KilledRunStaysViewableAndResumesToTheSameResult) {
   const fs::path dir = scratchDir("run_killed");
-  const fs::path scene = writeScene(dir, dropScene(12000, 200, 500));
-  // Kill -9 part way through (if this machine is fast enough to finish first, the comparison still holds).
-  const std::string command = "timeout -s KILL 1 \"" + std::string(CLUMPKIT_EXE) + "\" run " + quoted(scene) +
-                              " -o " + quoted(dir / "killed") + " > /dev/null 2>&1";
-  [[maybe_unused]] const int status = std::system(command.c_str());
-  const std::string pvd = readFile(dir / "killed/particles.pvd");
+  const std::int64_t total = 40000;
+  const fs::path scene = writeScene(dir, dropScene(total, 500, 2000));
+  // Kill -9 soon after the first checkpoint appears.
+  const fs::path out = dir / "killed";
+  const std::string command = "\"" + std::string(CLUMPKIT_EXE) + "\" run " + quoted(scene) + " -o " +
+                              quoted(out) + " > /dev/null 2>&1 & pid=$!; for i in $(seq 1 600); do [ -f " +
+                              quoted(out / "checkpoint.bin") + " ] && break; sleep 0.02; done; sleep 0.1; " +
+                              "kill -9 $pid 2>/dev/null; wait $pid 2>/dev/null; true";
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  const std::string pvd = readFile(out / "particles.pvd");
   ASSERT_FALSE(pvd.empty());
   EXPECT_NE(pvd.find("</VTKFile>"), std::string::npos) << "the collection is whole after a kill";
-  const std::string header = readFile(dir / "killed/energy.csv");
-  EXPECT_EQ(header.rfind("step,time,", 0), 0u);
-  ASSERT_TRUE(fs::exists(dir / "killed/checkpoint.bin"));
+  const std::string energy = readFile(out / "energy.csv");
+  EXPECT_EQ(energy.rfind("step,time,", 0), 0u);
+  const std::size_t last_row = energy.rfind('\n', energy.size() - 2);
+  const std::int64_t last_step = std::stoll(energy.substr(last_row + 1));
+  EXPECT_LT(last_step, total) << "the run finished before it could be killed";
+  ASSERT_TRUE(fs::exists(out / "checkpoint.bin"));
 
-  auto result = runClumpkit("run " + quoted(scene) + " -o " + quoted(dir / "killed") + " --resume " +
-                            quoted(dir / "killed/checkpoint.bin"));
+  auto result = runClumpkit("run " + quoted(scene) + " -o " + quoted(out) + " --resume " +
+                            quoted(out / "checkpoint.bin"));
   ASSERT_EQ(result.exit_code, 0) << result.output;
   result = runClumpkit("run " + quoted(scene) + " -o " + quoted(dir / "full"));
   ASSERT_EQ(result.exit_code, 0) << result.output;
-  for (const char* name : {"energy.csv", "trajectory.csv", "particles.pvd"})
-    EXPECT_EQ(readFile(dir / "killed" / name), readFile(dir / "full" / name)) << name;
+  for (const char* name : {"energy.csv", "trajectory.csv", "particles.pvd", "contacts.pvd", "checkpoint.bin"})
+    EXPECT_EQ(readFile(out / name), readFile(dir / "full" / name)) << name;
 }
 
 }  // namespace

@@ -7,5 +7,7 @@ foreach(_src IN LISTS _benches)
   add_executable(${_name} ${_src})
   target_include_directories(${_name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(${_name} PRIVATE clumpkit::dem clumpkit::clump benchmark::benchmark)
+  # bench_clump reads the shared real stones (CLUMPKIT_SHARED_DIR is set in tests/CMakeLists.txt).
+  target_compile_definitions(${_name} PRIVATE CLUMPKIT_SHARED_DIR="${CLUMPKIT_SHARED_DIR}")
   clumpkit_target_defaults(${_name})
 endforeach()

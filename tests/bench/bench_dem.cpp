@@ -87,7 +87,8 @@ Quat randomRotation(std::mt19937_64& rng) {
 }
 
 /// N = 1000: 10 x 10 x 10 lattice; N = 4000: 20 x 20 x 10. Open box of five planes.
-Scene fallingScene(int n, int threads, double restitution = 1.0, double local_damping = 0.0, double dt = 2e-6) {
+Scene fallingScene(int n, int threads, double restitution = 1.0, double local_damping = 0.0,
+                   double dt = 2e-6) {
   const int layers = 10;
   const int side = static_cast<int>(std::lround(std::sqrt(n / layers)));
   const double box = side * kCell;
@@ -141,8 +142,8 @@ Scene fallingScene(int n, int threads, double restitution = 1.0, double local_da
 }
 
 void report(benchmark::State& state, const Scene& scene, int contacts) {
-  state.counters["sphere_steps/s"] =
-      benchmark::Counter(static_cast<double>(scene.spheres) * state.iterations(), benchmark::Counter::kIsRate);
+  state.counters["sphere_steps/s"] = benchmark::Counter(
+      static_cast<double>(scene.spheres) * state.iterations(), benchmark::Counter::kIsRate);
   state.counters["spheres"] = scene.spheres;
   state.counters["contacts"] = contacts;
   state.counters["B/sphere"] = static_cast<double>(scene.world->memoryBytes()) / scene.spheres;

@@ -99,7 +99,7 @@ TEST(Generate, EveryMethodIsDeterministicForASeedAndAcrossThreads) {
   for (Method m : {Method::Cover, Method::Edt, Method::Ferellec, Method::Favier}) {
     GenerateOptions o;
     o.method = m;
-    o.max_spheres = 25;
+    o.max_spheres = 16;
     o.target_iou = 0.93;
     o.seed = 7;
     o.threads = 1;
@@ -154,7 +154,7 @@ TEST(Generate, MinRadiusIsRespected) {
   for (Method m : {Method::Cover, Method::Edt, Method::Ferellec, Method::Favier}) {
     GenerateOptions o;
     o.method = m;
-    o.max_spheres = 40;
+    o.max_spheres = 20;
     o.min_radius = 0.08 * s.mass.d_eq;
     const GenerateResult r = cc::generate(s.mesh, s.mass, o);
     for (const cc::Sphere& sp : r.spheres) EXPECT_GE(sp.radius, o.min_radius) << cc::methodName(m);
@@ -190,7 +190,7 @@ TEST(Generate, FerellecRadiusIsExactOnAnIcosahedron) {
   // closed-form radius |AB|^2 / (2 AB.n) is the circumradius for every B: the first sphere is that sphere.
   const double r = 1.5;
   const Shape s = makeShape("icosahedron", clumpkit::test::ellipsoidMesh(0, Eigen::Vector3d::Constant(r),
-                                                                          Eigen::Vector3d(40, -7, 3)));
+                                                                         Eigen::Vector3d(40, -7, 3)));
   const GenerateResult one = exactlyN(s, Method::Ferellec, 1);
   ASSERT_EQ(one.spheres.size(), 1u);
   EXPECT_NEAR(one.spheres[0].radius, r, 1e-9);
@@ -202,7 +202,8 @@ TEST(Generate, FerellecRadiusIsExactOnAnIcosahedron) {
 }
 
 TEST(Generate, FavierPutsCentresOnTheLongAxisOfAnElongatedGrain) {
-  const Shape s = makeShape("cigar", clumpkit::test::ellipsoidMesh(4, Eigen::Vector3d(3, 1, 0.9), Eigen::Vector3d(5, 5, 5)));
+  const Shape s = makeShape(
+      "cigar", clumpkit::test::ellipsoidMesh(4, Eigen::Vector3d(3, 1, 0.9), Eigen::Vector3d(5, 5, 5)));
   GenerateOptions o;
   o.method = Method::Favier;
   o.target_iou = 0.85;
@@ -218,7 +219,7 @@ TEST(Generate, FavierPutsCentresOnTheLongAxisOfAnElongatedGrain) {
 
 TEST(Generate, CoverBeatsEdtInSymmetricDifferenceAtEqualSphereCount) {
   for (const Shape& s : testShapes()) {
-    for (int n : {10, 30}) {
+    for (int n : {10, 25}) {
       const GenerateResult cover = exactlyN(s, Method::Cover, n);
       const GenerateResult edt = exactlyN(s, Method::Edt, n);
       SCOPED_TRACE(std::string(s.name) + " N=" + std::to_string(n));

@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -111,8 +113,10 @@ TEST(Sha256, KnownVectors) {
   EXPECT_EQ(cc::sha256Hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
             "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
   // 55 and 56 bytes straddle the one-block / two-block padding boundary.
-  EXPECT_EQ(cc::sha256Hex(std::string(55, 'a')), "9f4390f8d30c2dd92ec9f095b65e2b9ae9b0a925a5258e241c9f1e910f734318");
-  EXPECT_EQ(cc::sha256Hex(std::string(56, 'a')), "b35439a4ac6f0948b6d6f9e3c6af0f5f590ce20f1bde7090ef7970686ec6738a");
+  EXPECT_EQ(cc::sha256Hex(std::string(55, 'a')),
+            "9f4390f8d30c2dd92ec9f095b65e2b9ae9b0a925a5258e241c9f1e910f734318");
+  EXPECT_EQ(cc::sha256Hex(std::string(56, 'a')),
+            "b35439a4ac6f0948b6d6f9e3c6af0f5f590ce20f1bde7090ef7970686ec6738a");
 }
 
 TEST(Sha256, FileMatchesTheStandardMillionA) {
@@ -206,13 +210,17 @@ TEST(ClumpJson, ValidationNamesTheFileAndTheField) {
   expectError("version.json", edit([](auto& j) { j["version"] = 2; }), "'version'");
   expectError("centroid.json", edit([](auto& j) { j["mass_properties"].erase("centroid"); }),
               "'mass_properties.centroid' is missing");
-  expectError("inertia.json", edit([](auto& j) { j["mass_properties"]["inertia_per_density"][1] = {1, 2}; }),
+  expectError("inertia.json", edit([](auto& j) {
+                j["mass_properties"]["inertia_per_density"][1] = {1, 2};
+              }),
               "'mass_properties.inertia_per_density[1]'");
   expectError("volume.json", edit([](auto& j) { j["mass_properties"]["volume"] = -1.0; }),
               "'mass_properties.volume' must be positive");
   expectError("radius.json", edit([](auto& j) { j["spheres"][2]["radius"] = 0.0; }), "'spheres[2].radius'");
-  expectError("center.json", edit([](auto& j) { j["spheres"][1]["center"] = "here"; }), "'spheres[1].center'");
-  expectError("empty.json", edit([](auto& j) { j["spheres"] = nlohmann::json::array(); }), "'spheres' is empty");
+  expectError("center.json", edit([](auto& j) { j["spheres"][1]["center"] = "here"; }),
+              "'spheres[1].center'");
+  expectError("empty.json", edit([](auto& j) { j["spheres"] = nlohmann::json::array(); }),
+              "'spheres' is empty");
   expectError("count.json", edit([](auto& j) { j["metrics"]["n_spheres"] = 4; }), "'metrics.n_spheres'");
   expectError("seed.json", edit([](auto& j) { j["generator"]["seed"] = -3; }), "'generator.seed'");
   expectError("options.json", edit([](auto& j) { j["generator"]["options"] = 5; }), "'generator.options'");
@@ -406,4 +414,115 @@ TEST(Exports, EveryFormatReadsBackToTheSameSpheres) {
   empty.spheres.clear();
   EXPECT_THROW(cc::exportClump(empty, mesh, cc::ExportFormat::Csv, base + "-empty"), cc::Error);
   EXPECT_FALSE(fs::exists(base + "-empty.csv"));
+}
+
+// The real readers, when installed (they are not Debian 12 build dependencies, so the tests skip otherwise).
+namespace {
+
+bool haveProgram(const std::string& name) {
+  return std::system(("command -v " + name + " >/dev/null 2>&1").c_str()) == 0;
+}
+
+std::string runShell(const std::string& command) {
+  std::string out;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (!pipe) return out;
+  char buffer[4096];
+  for (std::size_t n; (n = fread(buffer, 1, sizeof buffer, pipe)) > 0;) out.append(buffer, n);
+  pclose(pipe);
+  return out;
+}
+
+cc::ClumpTemplate smallClump() {
+  cc::ClumpTemplate c;
+  c.source_file = "demo.stl";
+  c.units = "m";
+  c.method = "default";
+  c.spheres = {{Eigen::Vector3d(0, 0, 0.01), 0.005},
+               {Eigen::Vector3d(0.004, 0, 0.01), 0.004},
+               {Eigen::Vector3d(-0.003, 0.002, 0.01), 0.0035}};
+  c.mass.volume = 7e-7;
+  c.mass.centroid = Eigen::Vector3d(0.0003, 0.0002, 0.01);
+  c.mass.inertia << 1e-12, 1e-14, 0, 1e-14, 1.2e-12, 0, 0, 0, 1.3e-12;
+  c.metrics.n_spheres = 3;
+  return c;
+}
+
+}  // namespace
+
+TEST(ExternalReaders, YadeTextClumpsBuildsOneClumpOfOurSpheres) {
+  if (!haveProgram("yade")) GTEST_SKIP() << "yade is not installed";
+  const fs::path dir = clumpkit::test::scratchDir("io_yade");
+  const cc::ClumpTemplate c = smallClump();
+  const auto files = cc::exportClump(c, tetrahedron(), cc::ExportFormat::Yade, (dir / "demo").string());
+  writeText(dir / "read.py",
+            "from yade import ymport\n"
+            "ymport.textClumps('" +
+                files[0] +
+                "')\n"
+                "for b in O.bodies:\n"
+                "    if b.isClump: print('CLUMP', len(b.shape.members))\n"
+                "    else: print('SPHERE %.17g %.17g %.17g %.17g' % (b.shape.radius, b.state.pos[0], "
+                "b.state.pos[1],"
+                " b.state.pos[2]))\n");
+  const std::string out = runShell("cd \"" + dir.string() + "\" && timeout 300 yade -n -x read.py");
+  EXPECT_NE(out.find("CLUMP 3"), std::string::npos) << out;
+  std::size_t found = 0;
+  for (const auto& l : lines(out)) {
+    if (l.rfind("SPHERE ", 0) != 0) continue;
+    const auto v = numbers(l.substr(7));
+    ASSERT_EQ(v.size(), 4u);
+    ASSERT_LT(found, 3u);
+    EXPECT_DOUBLE_EQ(v[0], c.spheres[found].radius);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(v[1 + k], c.spheres[found].center[k], 1e-15);
+    ++found;
+  }
+  EXPECT_EQ(found, 3u) << out;
+}
+
+TEST(ExternalReaders, LiggghtsAcceptsTheMultisphereFileAndOurUsageLine) {
+  if (!haveProgram("liggghts")) GTEST_SKIP() << "liggghts is not installed";
+  const fs::path dir = clumpkit::test::scratchDir("io_liggghts");
+  const cc::ClumpTemplate c = smallClump();
+  const auto files = cc::exportClump(c, tetrahedron(), cc::ExportFormat::Liggghts, (dir / "demo").string());
+  // Take the fix command from the file's own usage comment, with RHO = 2500 and its M and inertia filled in.
+  std::string usage, values;
+  for (const auto& l : lines(readText(files[0]))) {
+    if (l.rfind("# usage: ", 0) == 0) usage = l.substr(9);
+    if (l.rfind("# with M = RHO * ", 0) == 0) values = l;
+  }
+  ASSERT_FALSE(usage.empty());
+  ASSERT_FALSE(values.empty());
+  const double rho = 2500;
+  std::string tensor;
+  {
+    const auto open = values.find('('), close = values.find(')');
+    ASSERT_NE(open, std::string::npos);
+    for (double v : numbers(values.substr(open + 1, close - open - 1)))
+      tensor += " " + std::to_string(rho * v);
+  }
+  auto replace = [](std::string& s, const std::string& from, const std::string& to) {
+    const auto at = s.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    s.replace(at, from.size(), to);
+  };
+  replace(usage, "RHO", std::to_string(rho));
+  replace(usage, "mass M", "mass " + std::to_string(rho * c.mass.volume));
+  replace(usage, " Ixx Ixy Ixz Iyy Iyz Izz", tensor);
+  writeText(
+      dir / "in.test",
+      "atom_style sphere\natom_modify map array\nboundary f f f\nnewton off\ncommunicate single vel yes\n"
+      "units si\nregion domain block -0.05 0.05 -0.05 0.05 -0.05 0.05 units box\ncreate_box 1 domain\n"
+      "neighbor 0.002 bin\nneigh_modify delay 0\n"
+      "fix m1 all property/global youngsModulus peratomtype 5.e6\n"
+      "fix m2 all property/global poissonsRatio peratomtype 0.45\n"
+      "fix m3 all property/global coefficientRestitution peratomtypepair 1 0.3\n"
+      "fix m4 all property/global coefficientFriction peratomtypepair 1 0.5\n"
+      "pair_style gran model hertz tangential history\npair_coeff * *\ntimestep 0.00001\n" +
+          usage + "\nfix pdd1 all particledistribution/discrete 32452843 1 pts1 1.0\nrun 1\n");
+  const std::string out =
+      runShell("cd \"" + dir.string() + "\" && timeout 300 liggghts -in in.test -log none");
+  EXPECT_EQ(out.find("ERROR"), std::string::npos) << usage << "\n" << out;
+  EXPECT_NE(out.find("Calculating the properties of the given template"), std::string::npos) << out;
+  EXPECT_NE(out.find("pts1: d="), std::string::npos) << out;
 }

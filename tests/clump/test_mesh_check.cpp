@@ -46,8 +46,18 @@ Mesh box(const Eigen::RowVector3d& lo, const Eigen::RowVector3d& hi) {
   std::vector<Eigen::RowVector3d> v;
   for (int i = 0; i < 8; ++i)
     v.emplace_back(i & 1 ? hi[0] : lo[0], i & 2 ? hi[1] : lo[1], i & 4 ? hi[2] : lo[2]);
-  return makeMesh(v, {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
-                      {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}});
+  return makeMesh(v, {{0, 2, 1},
+                      {1, 2, 3},
+                      {4, 5, 6},
+                      {5, 7, 6},
+                      {0, 1, 4},
+                      {1, 5, 4},
+                      {2, 6, 3},
+                      {3, 6, 7},
+                      {0, 4, 2},
+                      {2, 4, 6},
+                      {1, 3, 5},
+                      {3, 7, 5}});
 }
 
 Mesh octahedron(double r) {
@@ -57,8 +67,9 @@ Mesh octahedron(double r) {
 
 Mesh icosphere(int level, double r, const Eigen::RowVector3d& center = Eigen::RowVector3d::Zero()) {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                                    {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
+                                    {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
+                                    {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
   for (auto& p : v) p.normalize();
   std::vector<Eigen::RowVector3i> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
                                        {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
@@ -112,7 +123,8 @@ Mesh withExtraFaces(const Mesh& m, const std::vector<Eigen::RowVector3i>& extra)
 }
 
 /// Expects repairMesh to refuse with a message naming the source and containing each fragment.
-void expectRefused(const Mesh& m, const RepairOptions& options, std::initializer_list<std::string> fragments) {
+void expectRefused(const Mesh& m, const RepairOptions& options,
+                   std::initializer_list<std::string> fragments) {
   try {
     repairMesh(m, options, "scan_42.stl");
     ADD_FAILURE() << "repairMesh accepted the mesh";
@@ -196,11 +208,12 @@ TEST(MeshCheck, SelfIntersectionsFollowCgalsRule) {
   const Mesh hinge = makeMesh({{0, 0, 0}, {1, 0, 0}, {0.2, 1, 0}, {0.6, 0.5, 0.3}}, {{0, 1, 2}, {1, 0, 3}});
   EXPECT_EQ(checkMesh(hinge).self_intersecting_pairs, 0);
   // Sharing one vertex, the other's far edge pierces the first: one pair.
-  const Mesh pierced = makeMesh({{0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {0.5, 0.5, -1}, {0.5, 0.5, 1}},
-                                {{0, 1, 2}, {0, 3, 4}});
+  const Mesh pierced =
+      makeMesh({{0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {0.5, 0.5, -1}, {0.5, 0.5, 1}}, {{0, 1, 2}, {0, 3, 4}});
   EXPECT_EQ(checkMesh(pierced).self_intersecting_pairs, 1);
   // Sharing one vertex, apart otherwise: none.
-  const Mesh fan = makeMesh({{0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {-1, 0, 1}, {0, -1, 1}}, {{0, 1, 2}, {0, 3, 4}});
+  const Mesh fan =
+      makeMesh({{0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {-1, 0, 1}, {0, -1, 1}}, {{0, 1, 2}, {0, 3, 4}});
   EXPECT_EQ(checkMesh(fan).self_intersecting_pairs, 0);
 }
 
@@ -222,12 +235,22 @@ TEST(MeshCheck, OpenFlippedDuplicateAndDegenerateAreReported) {
   EXPECT_EQ(inv.inconsistent_edges, 0);
   EXPECT_FALSE(inv.outward_oriented);
   EXPECT_NEAR(inv.volume, -polyhedronVolume(sphere), 1e-13);
-  const MeshReport dup = checkMesh(withExtraFaces(sphere, {sphere.F.row(3), {sphere.F(7, 0), sphere.F(7, 2), sphere.F(7, 1)}}));
+  const MeshReport dup =
+      checkMesh(withExtraFaces(sphere, {sphere.F.row(3), {sphere.F(7, 0), sphere.F(7, 2), sphere.F(7, 1)}}));
   EXPECT_EQ(dup.duplicate_faces, 2);
   EXPECT_EQ(dup.non_manifold_edges, 6);
   EXPECT_FALSE(dup.manifold);
   const MeshReport degenerate = checkMesh(withExtraFaces(sphere, {{4, 4, 9}}));
   EXPECT_EQ(degenerate.degenerate_faces, 1);
+  // Two boxes touching at one corner: two components and a pinched (non-manifold) vertex.
+  Mesh bowtie = combine(box({0, 0, 0}, {1, 1, 1}), box({1, 1, 1}, {2, 2, 2}));
+  EXPECT_EQ(clumpkit::clump::weldIdenticalVertices(bowtie), 1);
+  const MeshReport pinched = checkMesh(bowtie);
+  EXPECT_EQ(pinched.non_manifold_vertices, 1);
+  EXPECT_EQ(pinched.non_manifold_edges, 0);
+  EXPECT_EQ(pinched.components, 2);
+  EXPECT_FALSE(pinched.manifold);
+  EXPECT_TRUE(pinched.closed);
   const MeshReport two = checkMesh(combine(sphere, box({5, 5, 5}, {6, 6, 6})));
   EXPECT_EQ(two.components, 2);
   EXPECT_TRUE(two.outward_oriented);
@@ -288,24 +311,30 @@ TEST(MeshRepair, FlippedFacesAndInsideOutMeshesAreReoriented) {
   for (Eigen::Index f = 0; f < flipped.F.rows(); f += 3) std::swap(flipped.F(f, 1), flipped.F(f, 2));
   MeshReport report;
   const Mesh fixed = repairMesh(flipped, RepairOptions{}, "flipped.obj", &report);
-  EXPECT_TRUE(fixed.F == sphere.F);  // face 0 was flipped, so the whole result was reversed back
+  EXPECT_TRUE(fixed.F == sphere.F);
   EXPECT_TRUE(fixed.V == sphere.V);
   expectClean(report);
-  EXPECT_TRUE(mentions(report, "flipped 213 of 320 faces")) << joined(report);
-  EXPECT_TRUE(mentions(report, "reversed all 320 faces"));
+  ASSERT_EQ(report.repairs.size(), 1u) << joined(report);
+  EXPECT_TRUE(mentions(report, "flipped 107 of 320 faces so that all face outward")) << joined(report);
+  // The same with face 0 left alone (the consistent pass keeps face 0, so no final reversal is needed).
+  Mesh flipped_later = sphere;
+  for (Eigen::Index f = 1; f < flipped_later.F.rows(); f += 3)
+    std::swap(flipped_later.F(f, 1), flipped_later.F(f, 2));
+  EXPECT_TRUE(repairMesh(flipped_later, RepairOptions{}, "flipped.obj", &report).F == sphere.F);
+  EXPECT_TRUE(mentions(report, "flipped 107 of 320 faces so that all face outward")) << joined(report);
 
   Mesh inside_out = sphere;
   inside_out.F.col(1).swap(inside_out.F.col(2));
   const Mesh outward = repairMesh(inside_out, RepairOptions{}, "inside_out.obj", &report);
   EXPECT_TRUE(outward.F == sphere.F);
   ASSERT_EQ(report.repairs.size(), 1u);
-  EXPECT_TRUE(mentions(report, "reversed all 320 faces"));
+  EXPECT_TRUE(mentions(report, "reversed all 320 faces: the surface faced inward")) << joined(report);
 }
 
 TEST(MeshRepair, DuplicateAndDegenerateFacesAreRemoved) {
   const Mesh sphere = icosphere(2, 1.0);
-  const Mesh dirty = withExtraFaces(sphere, {sphere.F.row(3), {sphere.F(7, 0), sphere.F(7, 2), sphere.F(7, 1)},
-                                             {4, 4, 9}, {9, 2, 2}});
+  const Mesh dirty = withExtraFaces(
+      sphere, {sphere.F.row(3), {sphere.F(7, 0), sphere.F(7, 2), sphere.F(7, 1)}, {4, 4, 9}, {9, 2, 2}});
   MeshReport report;
   const Mesh fixed = repairMesh(dirty, RepairOptions{}, "dirty.ply", &report);
   EXPECT_TRUE(fixed.F == sphere.F);
@@ -351,27 +380,38 @@ TEST(MeshRepair, SmallHolesAreFilledLargeOnesRefused) {
   EXPECT_NEAR(report.volume, checkMesh(sphere).volume, 1e-12);
   EXPECT_TRUE(mentions(report, "filled a hole of 3 border edges with 1 face")) << joined(report);
 
-  // The upper cap gone: refused without the wrap, naming the source and the problem.
-  std::vector<int> cap;
-  for (Eigen::Index f = 0; f < sphere.F.rows(); ++f) {
-    const double z = (sphere.V(sphere.F(f, 0), 2) + sphere.V(sphere.F(f, 1), 2) + sphere.V(sphere.F(f, 2), 2)) / 3;
-    if (z > 30.5) cap.push_back(int(f));
-  }
-  const Mesh open = withoutFaces(sphere, cap);
-  expectRefused(open, RepairOptions{}, {"cannot repair", "open mesh", "hole", "--wrap"});
+  // The upper cap gone (a tenth of the surface): refused without the wrap, naming the source and the problem.
+  auto without_cap = [&](double z_cut) {
+    std::vector<int> cap;
+    for (Eigen::Index f = 0; f < sphere.F.rows(); ++f) {
+      const double z =
+          (sphere.V(sphere.F(f, 0), 2) + sphere.V(sphere.F(f, 1), 2) + sphere.V(sphere.F(f, 2), 2)) / 3;
+      if (z > 30 + z_cut) cap.push_back(int(f));
+    }
+    return withoutFaces(sphere, cap);
+  };
+  const Mesh open = without_cap(0.8);
+  expectRefused(open, RepairOptions{}, {"cannot repair", "open mesh", "hole", "surface area", "--wrap"});
 
-  // With the wrap it becomes a closed surface around the bowl.
+  // With the wrap: the first alpha slips through the hole and wraps the bowl from both sides; the
+  // retries double alpha until the wrap spans the hole and encloses the ball.
   RepairOptions wrap;
   wrap.wrap = true;
+  wrap.wrap_alpha_fraction = 0.05;
+  wrap.wrap_offset_fraction = 0.005;
   const Mesh wrapped = repairMesh(open, wrap, "scan_42.stl", &report);
   expectClean(report);
-  EXPECT_TRUE(mentions(report, "alpha wrap"));
-  EXPECT_TRUE(mentions(report, "safe repairs were not enough"));
-  // The wrap encloses the bowl's shell: more than nothing, less than the full sphere plus its offset.
+  EXPECT_TRUE(mentions(report, "safe repairs were not enough")) << joined(report);
+  EXPECT_TRUE(mentions(report, "from both sides")) << joined(report);
+  EXPECT_TRUE(mentions(report, "rebuilt the surface with an alpha wrap")) << joined(report);
   const double full = checkMesh(sphere).volume;
-  EXPECT_GT(report.volume, 0.01 * full);
+  EXPECT_GT(report.volume, 0.9 * full);
   EXPECT_LT(report.volume, 1.1 * full);
   EXPECT_EQ(checkMesh(wrapped).volume, report.volume);
+
+  // A hole wider than the largest alpha allowed is refused even with the wrap.
+  wrap.wrap_max_alpha_fraction = 0.1;
+  expectRefused(without_cap(0.0), wrap, {"after the alpha wrap", "both sides", "too wide"});
 }
 
 TEST(MeshRepair, StrayComponentsAreDroppedBigOnesRefused) {
@@ -388,8 +428,11 @@ TEST(MeshRepair, StrayComponentsAreDroppedBigOnesRefused) {
   const Mesh kept2 = repairMesh(combine(chip, sphere), RepairOptions{}, "two.ply", &report);
   EXPECT_NEAR(checkMesh(kept2).volume, checkMesh(sphere).volume, 1e-14);
   // Two comparable stones are two particles, not a stone and a stray.
-  expectRefused(combine(sphere, icosphere(2, 0.9, {5, 0, 0})), RepairOptions{},
-                {"2 separate components", "more than one particle"});
+  const Mesh pair = combine(sphere, icosphere(2, 0.9, {5, 0, 0}));
+  expectRefused(pair, RepairOptions{}, {"2 separate components", "more than one particle"});
+  RepairOptions wrap;  // a wrap cannot make two particles one: refused the same way, not wrapped
+  wrap.wrap = true;
+  expectRefused(pair, wrap, {"2 separate components", "more than one particle"});
 }
 
 TEST(MeshRepair, NonManifoldEdgeRefusedWithoutWrapAndWrappedWithIt) {
@@ -428,11 +471,19 @@ TEST(MeshRepair, SelfIntersectionRefusedWithoutWrap) {
 
 TEST(MeshRepair, ZeroVolumeAndEmptyInputAreRefused) {
   // A flat square as a closed two-sided sheet (the two sides triangulated differently).
-  const Mesh sheet = makeMesh({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}}, {{0, 1, 2}, {0, 2, 3}, {1, 0, 3}, {1, 3, 2}});
+  const Mesh sheet =
+      makeMesh({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}}, {{0, 1, 2}, {0, 2, 3}, {1, 0, 3}, {1, 3, 2}});
   const MeshReport r = checkMesh(sheet);
   EXPECT_TRUE(r.closed);
   EXPECT_EQ(r.volume, 0.0);
-  expectRefused(sheet, RepairOptions{}, {"zero volume"});
+  expectRefused(sheet, RepairOptions{}, {"zero volume", "encloses nothing"});
+  RepairOptions wrap;
+  wrap.wrap = true;
+  expectRefused(sheet, wrap, {"zero volume"});  // a wrap would only make a slab of the offset's thickness
+  // A square and its reverse: closed, but duplicate faces and no volume.
+  const Mesh square_twice =
+      makeMesh({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}}, {{0, 1, 2}, {0, 2, 3}, {0, 2, 1}, {0, 3, 2}});
+  expectRefused(square_twice, RepairOptions{}, {"zero volume"});
   expectRefused(makeMesh({{0, 0, 0}}, {}), RepairOptions{}, {"no faces"});
   Mesh nan = octahedron(1.0);
   nan.V(2, 1) = std::nan("");

@@ -27,8 +27,8 @@
 #include <vector>
 
 using clumpkit::clump::Error;
-using clumpkit::clump::LoadOptions;
 using clumpkit::clump::loadMesh;
+using clumpkit::clump::LoadOptions;
 using clumpkit::clump::Mesh;
 using clumpkit::clump::writeMesh;
 using clumpkit::clump::WriteOptions;
@@ -51,8 +51,9 @@ double divergenceVolume(const Mesh& m) {
 /// Icosphere around `center`: 20 * 4^level outward triangles.
 Mesh icosphere(int level, double r, const Eigen::RowVector3d& center) {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                                    {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
+                                    {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
+                                    {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
   for (auto& p : v) p.normalize();
   std::vector<Eigen::Vector3i> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
                                     {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
@@ -161,7 +162,8 @@ TEST(MeshIo, SharedMeshesMatchTheReadmeTable) {
     const Eigen::RowVector3d extents = m.V.colwise().maxCoeff() - m.V.colwise().minCoeff();
     // The README rounds extents to 6 significant digits but at most 6 decimals.
     for (int k = 0; k < 3; ++k) {
-      const double last_digit = std::max(1e-6, std::pow(10.0, std::floor(std::log10(expected.extents[k])) - 5));
+      const double last_digit =
+          std::max(1e-6, std::pow(10.0, std::floor(std::log10(expected.extents[k])) - 5));
       EXPECT_NEAR(extents[k], expected.extents[k], 0.5 * last_digit * (1 + 1e-9));
     }
     EXPECT_EQ(m.units, "");  // no file states a unit
@@ -257,7 +259,8 @@ TEST(MeshIo, RoundTripsAreBitExactInEveryTextAndDoubleFormat) {
     const char* name;
     bool ascii;
   };
-  for (const Case c : {Case{"m.ply", false}, Case{"m_ascii.ply", true}, Case{"m.obj", false}, Case{"m.off", false}}) {
+  for (const Case c :
+       {Case{"m.ply", false}, Case{"m_ascii.ply", true}, Case{"m.obj", false}, Case{"m.off", false}}) {
     SCOPED_TRACE(c.name);
     WriteOptions options;
     options.ascii = c.ascii;
@@ -404,9 +407,10 @@ TEST(MeshIo, PlyBinaryBigEndianBareCrAndMixedTypes) {
     EXPECT_DOUBLE_EQ(divergenceVolume(m), 1.0 / 6.0);
   }
   // The first data byte is 0x0A after a bare-CR end_header: it must not be taken for a line ending.
-  std::string bytes = "ply\rformat binary_little_endian 1.0\relement vertex 4\rproperty uchar x\r"
-                      "property uchar y\rproperty uchar z\relement face 4\r"
-                      "property list uchar uchar vertex_indices\rend_header\r";
+  std::string bytes =
+      "ply\rformat binary_little_endian 1.0\relement vertex 4\rproperty uchar x\r"
+      "property uchar y\rproperty uchar z\relement face 4\r"
+      "property list uchar uchar vertex_indices\rend_header\r";
   const unsigned char points[4][3] = {{10, 0, 0}, {11, 0, 0}, {10, 1, 0}, {10, 0, 1}};
   for (const auto& p : points)
     for (const auto c : p) bytes += char(c);
@@ -426,7 +430,8 @@ TEST(MeshIo, ObjIndexFormsNegativeIndicesAndWelding) {
   // normals write them), in all four reference forms and with negative (relative) indices.
   std::ostringstream obj;
   obj << "# cube\nmtllib cube.mtl\no cube\nvn 0 0 1\nvt 0 0\n";
-  const int quads[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+  const int quads[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                           {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
   const double corner[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
                                {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
   const char* forms[4] = {"%d", "%d/1", "%d/1/1", "%d//1"};
@@ -562,13 +567,16 @@ TEST(MeshIoErrors, NonFiniteCoordinates) {
   const auto dir = clumpkit::test::scratchDir("mesh_io_errors_nan");
   writeBytes(dir / "nan.obj", "v 0 0 0\nv 1 0 0\nv 0 nan 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
   expectLoadError(dir / "nan.obj", {"vertex 2", "NaN"});
-  writeBytes(dir / "inf.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 inf\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n");
+  writeBytes(dir / "inf.off",
+             "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 inf\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n");
   expectLoadError(dir / "inf.off", {"vertex 3", "infinite"});
-  std::string bytes = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\n"
-                      "property double y\nproperty double z\nelement face 1\n"
-                      "property list uchar int vertex_indices\nend_header\n";
+  std::string bytes =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\n"
+      "property double y\nproperty double z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n";
   for (int v = 0; v < 3; ++v)
-    for (int k = 0; k < 3; ++k) put(bytes, v == 1 && k == 2 ? std::numeric_limits<double>::quiet_NaN() : double(v == k));
+    for (int k = 0; k < 3; ++k)
+      put(bytes, v == 1 && k == 2 ? std::numeric_limits<double>::quiet_NaN() : double(v == k));
   bytes += char(3);
   for (int i = 0; i < 3; ++i) put(bytes, std::int32_t(i));
   writeBytes(dir / "nan.ply", bytes);
@@ -585,9 +593,10 @@ TEST(MeshIoErrors, IndicesOutOfRangeAndNoFaces) {
   expectLoadError(dir / "before.obj", {"line 4", "before the first vertex"});
   writeBytes(dir / "zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n");
   expectLoadError(dir / "zero.obj", {"line 4"});
-  writeBytes(dir / "far.ply",
-             "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-             "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 -5\n");
+  writeBytes(
+      dir / "far.ply",
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 -5\n");
   expectLoadError(dir / "far.ply", {"face 0", "out of range"});
   writeBytes(dir / "points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n");
   expectLoadError(dir / "points.obj", {"no faces"});

@@ -36,9 +36,9 @@ struct LensUnion {
   double volume, axial, transverse;
 };
 LensUnion twoSphereUnion(double r, double d) {
-  const double a = -r, b = d / 2, s = d / 2;  // x = u - s
-  const std::vector<double> rho2 = {r * r, 0, -1};                           // r^2 - u^2
-  const std::vector<double> rho4 = {r * r * r * r, 0, -2 * r * r, 0, 1};     // (r^2 - u^2)^2
+  const double a = -r, b = d / 2, s = d / 2;                              // x = u - s
+  const std::vector<double> rho2 = {r * r, 0, -1};                        // r^2 - u^2
+  const std::vector<double> rho4 = {r * r * r * r, 0, -2 * r * r, 0, 1};  // (r^2 - u^2)^2
   // (u - s)^2 (r^2 - u^2) = (u^2 - 2su + s^2)(r^2 - u^2)
   const std::vector<double> x2rho2 = {s * s * r * r, -2 * s * r * r, r * r - s * s, 2 * s, -1};
   const double half_volume = M_PI * integratePolynomial(rho2, a, b);
@@ -69,7 +69,8 @@ TEST(UnionMassProperties, TwoOverlappingEqualSpheresMatchTheLensClosedForm) {
   for (double d : {0.3, 1.0, 1.6}) {
     const LensUnion exact = twoSphereUnion(r, d);
     // Sanity of the closed form itself: volume = 2 spheres - lens, lens = pi (4r + d)(2r - d)^2 / 12.
-    ASSERT_NEAR(exact.volume, 2 * sphereVolume(r) - M_PI * (4 * r + d) * (2 * r - d) * (2 * r - d) / 12, 1e-12);
+    ASSERT_NEAR(exact.volume, 2 * sphereVolume(r) - M_PI * (4 * r + d) * (2 * r - d) * (2 * r - d) / 12,
+                1e-12);
     // Placed far from the origin along a skew axis, so frame and precision are exercised too.
     const Eigen::Vector3d axis = Eigen::Vector3d(1, 2, -0.5).normalized();
     const Eigen::Vector3d mid(412.5, -307.25, 150.0);
@@ -97,7 +98,8 @@ TEST(UnionMassProperties, DisjointSpheresAddUp) {
   for (int s = 0; s < 2; ++s) {
     const double v = s == 0 ? v1 : v2, r = spheres[static_cast<size_t>(s)].radius;
     const Eigen::Vector3d d = spheres[static_cast<size_t>(s)].center - c;
-    inertia += 0.4 * v * r * r * Eigen::Matrix3d::Identity() + v * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose());
+    inertia += 0.4 * v * r * r * Eigen::Matrix3d::Identity() +
+               v * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose());
   }
   EXPECT_LT((mp.inertia - inertia).norm() / inertia.norm(), 1e-3);
 }
@@ -128,7 +130,8 @@ TEST(Measure, CubeWithItsInscribedSphere) {
 TEST(Measure, SphereMeshAgainstItsOwnSphere) {
   // A fine icosphere against the exact sphere: IoU ~1, distances at the level of the facets.
   const double r = 3.0;
-  const auto mesh = clumpkit::test::ellipsoidMesh(5, Eigen::Vector3d::Constant(r), Eigen::Vector3d(10, 20, 30));
+  const auto mesh =
+      clumpkit::test::ellipsoidMesh(5, Eigen::Vector3d::Constant(r), Eigen::Vector3d(10, 20, 30));
   const MassProperties mp = computeMassProperties(mesh);
   const Metrics m = measure(mesh, mp, {{Eigen::Vector3d(10, 20, 30), r}});
   EXPECT_GT(m.iou, 0.995);
@@ -152,7 +155,8 @@ TEST(Measure, ProtrudingAndOverlappingSpheres) {
   for (int i = 0; i < 2 * n + pad; ++i)
     for (int j = 0; j < n + pad; ++j)
       for (int k = 0; k < n + pad; ++k) {
-        const Eigen::Vector3d p = Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5) * h - Eigen::Vector3d::Constant(0.2);
+        const Eigen::Vector3d p =
+            Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5) * h - Eigen::Vector3d::Constant(0.2);
         const bool in_box = p.x() > 0 && p.x() < 2 && p.y() > 0 && p.y() < 1 && p.z() > 0 && p.z() < 1;
         const bool in_union = (p - spheres[0].center).norm() < 0.6 || (p - spheres[1].center).norm() < 0.6;
         inter += in_box && in_union;

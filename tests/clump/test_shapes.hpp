@@ -15,14 +15,15 @@
 namespace clumpkit::test {
 
 /// Axis-aligned box [0,a] x [0,b] x [0,c] + offset, outward oriented.
-inline clump::Mesh boxMesh(double a, double b, double c, const Eigen::Vector3d& offset = Eigen::Vector3d::Zero()) {
+inline clump::Mesh boxMesh(double a, double b, double c,
+                           const Eigen::Vector3d& offset = Eigen::Vector3d::Zero()) {
   clump::Mesh m;
   m.V.resize(8, 3);
   for (int i = 0; i < 8; ++i)
     m.V.row(i) = Eigen::RowVector3d((i & 1) * a, ((i >> 1) & 1) * b, ((i >> 2) & 1) * c) + offset.transpose();
   m.F.resize(12, 3);
-  m.F << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7,
-      5;
+  m.F << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3,
+      7, 5;
   return m;
 }
 
@@ -30,8 +31,9 @@ inline clump::Mesh boxMesh(double a, double b, double c, const Eigen::Vector3d& 
 inline clump::Mesh ellipsoidMesh(int level, const Eigen::Vector3d& radii,
                                  const Eigen::Vector3d& centre = Eigen::Vector3d::Zero()) {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                                    {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
+                                    {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
+                                    {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
   for (auto& p : v) p.normalize();
   std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
                                        {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},

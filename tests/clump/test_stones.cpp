@@ -3,8 +3,8 @@
 #include "clumpkit/clump/mass_properties.hpp"
 #include "clumpkit/clump/stones.hpp"
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -48,8 +48,10 @@ void expectClosedOrientedSphere(const cc::Mesh& m) {
       used.insert(a);
     }
   for (const auto& [edge, count] : directed) {
-    ASSERT_EQ(count, 1) << "directed edge " << edge.first << "->" << edge.second << " used " << count << " times";
-    ASSERT_EQ(directed.count({edge.second, edge.first}), 1u) << "border edge " << edge.first << "-" << edge.second;
+    ASSERT_EQ(count, 1) << "directed edge " << edge.first << "->" << edge.second << " used " << count
+                        << " times";
+    ASSERT_EQ(directed.count({edge.second, edge.first}), 1u)
+        << "border edge " << edge.first << "-" << edge.second;
   }
   EXPECT_EQ(static_cast<Eigen::Index>(used.size()), m.V.rows()) << "unreferenced vertices";
   const long long edges = static_cast<long long>(directed.size()) / 2;
@@ -209,7 +211,8 @@ TEST(Stones, CrushedStonesHaveFlatFacets) {
       const Eigen::Vector3d a = vertex(m, m.F(f, 0)), b = vertex(m, m.F(f, 1)), c = vertex(m, m.F(f, 2));
       const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
       const double d = n.dot(a) / o.size;
-      ++planes[{std::lround(n.x() * 50), std::lround(n.y() * 50), std::lround(n.z() * 50), std::lround(d * 100)}];
+      ++planes[{std::lround(n.x() * 50), std::lround(n.y() * 50), std::lround(n.z() * 50),
+                std::lround(d * 100)}];
     }
     int in_facets = 0;
     for (const auto& [key, count] : planes)

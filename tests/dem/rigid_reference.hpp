@@ -47,7 +47,7 @@ inline double ellipticK(double m) {
 /// w_A = a cn(u), w_B = b sn(u), w_C = c dn(u), u = lambda t + u0, with (A, B, C) = (min, mid, max) axes
 /// when L^2 > 2 E I_mid (rotation about the major axis) and (max, mid, min) otherwise (Landau & Lifshitz 37).
 class FreeTop {
-public:
+ public:
   FreeTop(const Eigen::Vector3d& inertia, const Eigen::Vector3d& w0) : inertia_(inertia) {
     std::array<int, 3> order = {0, 1, 2};
     std::sort(order.begin(), order.end(), [&](int x, int y) { return inertia(x) < inertia(y); });
@@ -118,10 +118,11 @@ public:
 
   Eigen::Vector3d eulerRate(const Eigen::Vector3d& w) const {
     const Eigen::Vector3d& i = inertia_;
-    return {(i(1) - i(2)) * w(1) * w(2) / i(0), (i(2) - i(0)) * w(2) * w(0) / i(1), (i(0) - i(1)) * w(0) * w(1) / i(2)};
+    return {(i(1) - i(2)) * w(1) * w(2) / i(0), (i(2) - i(0)) * w(2) * w(0) / i(1),
+            (i(0) - i(1)) * w(0) * w(1) / i(2)};
   }
 
-private:
+ private:
   double findPhase(const Eigen::Vector3d& w0) const {
     const double target = std::atan2(w0(axis_[1]) / amp_b_, w0(axis_[0]) / amp_a_);
     double lo = -2.0 * quarter_, hi = 2.0 * quarter_;  // am runs over [-pi, pi] here
@@ -149,11 +150,13 @@ inline Eigen::Quaterniond rk4Orientation(const Eigen::Vector3d& inertia, const E
   using Q = Eigen::Vector4d;  // (w, x, y, z)
   auto qdot = [](const Q& q, const V& w) {
     // q' = 1/2 q (0, w)
-    return Q(0.5 * (-q(1) * w(0) - q(2) * w(1) - q(3) * w(2)), 0.5 * (q(0) * w(0) + q(2) * w(2) - q(3) * w(1)),
-             0.5 * (q(0) * w(1) + q(3) * w(0) - q(1) * w(2)), 0.5 * (q(0) * w(2) + q(1) * w(1) - q(2) * w(0)));
+    return Q(0.5 * (-q(1) * w(0) - q(2) * w(1) - q(3) * w(2)),
+             0.5 * (q(0) * w(0) + q(2) * w(2) - q(3) * w(1)), 0.5 * (q(0) * w(1) + q(3) * w(0) - q(1) * w(2)),
+             0.5 * (q(0) * w(2) + q(1) * w(1) - q(2) * w(0)));
   };
   auto wdot = [&](const V& w) {
-    return V((inertia(1) - inertia(2)) * w(1) * w(2) / inertia(0), (inertia(2) - inertia(0)) * w(2) * w(0) / inertia(1),
+    return V((inertia(1) - inertia(2)) * w(1) * w(2) / inertia(0),
+             (inertia(2) - inertia(0)) * w(2) * w(0) / inertia(1),
              (inertia(0) - inertia(1)) * w(0) * w(1) / inertia(2));
   };
   Q q(q0.w(), q0.x(), q0.y(), q0.z());

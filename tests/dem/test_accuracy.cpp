@@ -162,6 +162,21 @@ TEST(AccuracySuite, BallisticFlightIsExactToRoundOff) {
   }
 }
 
+TEST(AccuracySuite, ConstantTorqueSpinUpFollowsTheExactRate) {
+  double previous = 0.0;
+  for (double dt : {0.02, 0.01}) {
+    const acc::AccuracyRow row = acc::runScenario("spin_up", dt);
+    // Angular momentum grows by exactly torque x dt per kick; the angle is second order at worst.
+    EXPECT_LT(row.angular_momentum_error, 1e-12) << dt;
+    EXPECT_LT(row.omega_error, 1e-12) << dt;
+    EXPECT_LT(row.orientation_error, 10.0 * dt * dt) << dt;
+    if (previous > 1e-12) EXPECT_LT(row.orientation_error, 0.3 * previous) << dt;
+    previous = row.orientation_error;
+  }
+  EXPECT_NEAR(acc::spinUpAngle(0.5, 0.3, 3.0, 2.0), 1.2, 1e-15);
+  EXPECT_NEAR(acc::spinUpRate(0.5, 0.3, 3.0, 2.0), 0.7, 1e-15);
+}
+
 TEST(AccuracySuite, UnknownScenarioIsAnError) {
   EXPECT_THROW(acc::runScenario("top_banana", 0.01), clumpkit::dem::Error);
 }

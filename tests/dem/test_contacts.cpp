@@ -17,7 +17,8 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kR = 0.01;  // sphere radius, m
 const double kMass = 2650.0 * 4.0 / 3.0 * kPi * kR * kR * kR;
 
-dem::MaterialDef material(double restitution, double friction = 0.0, dem::ContactLaw law = dem::ContactLaw::Linear) {
+dem::MaterialDef material(double restitution, double friction = 0.0,
+                          dem::ContactLaw law = dem::ContactLaw::Linear) {
   dem::MaterialDef m;
   m.contact = law;
   m.normal_stiffness = 1e5;
@@ -214,7 +215,8 @@ TEST(Friction, SphereRollsDownInclineWithoutSlipping) {
   const double t = rig.world.time();
   const double expected = 0.5 * 5.0 / 7.0 * g * std::sin(theta) * t * t;
   EXPECT_NEAR(rig.world.position(0).x(), expected, 0.01 * expected);
-  EXPECT_NEAR(rig.world.angularVelocity(0).y() * kR, rig.world.velocity(0).x(), 0.01 * rig.world.velocity(0).x());
+  EXPECT_NEAR(rig.world.angularVelocity(0).y() * kR, rig.world.velocity(0).x(),
+              0.01 * rig.world.velocity(0).x());
 }
 
 TEST(Friction, SphereSlidesOnSteepIncline) {
@@ -284,7 +286,8 @@ TEST(ClumpContact, ForcesBetweenClumpsConserveMomentum) {
   EXPECT_GE(most, 2);
   EXPECT_LT((e1.momentum - e0.momentum).norm(), 1e-15);
   EXPECT_LT((e1.angular_momentum - e0.angular_momentum).norm(), 1e-15);
-  EXPECT_LT(e1.kinetic_translational + e1.kinetic_rotational, e0.kinetic_translational + e0.kinetic_rotational);
+  EXPECT_LT(e1.kinetic_translational + e1.kinetic_rotational,
+            e0.kinetic_translational + e0.kinetic_rotational);
   const double balance = e1.total() + e1.dissipated_damping + e1.dissipated_friction - e0.total();
   EXPECT_LT(std::abs(balance), 0.015 * (e0.total() - e1.total()));
 }

@@ -71,7 +71,8 @@ TopRun runTop(const Vec3& inertia, const Vec3& w0, double dt, double t_end, int 
       run.flip_times.push_back(t1 - dt * wb(watch_axis) / (wb(watch_axis) - prev));
     }
     prev = wb(watch_axis);
-    run.max_energy_error = std::max(run.max_energy_error, std::abs(rotationalEnergy(world, inertia) - e0) / e0);
+    run.max_energy_error =
+        std::max(run.max_energy_error, std::abs(rotationalEnergy(world, inertia) - e0) / e0);
     run.max_omega_error = std::max(run.max_omega_error, (wb - top.omega(world.time())).norm() / w0.norm());
     run.max_l_error = std::max(run.max_l_error, std::abs(world.angularMomentum(0).norm() - l0) / l0);
   }
@@ -217,7 +218,8 @@ TEST(RotationalLeapfrog, SingleSphereRotatesAboutFixedAxis) {
   c.angular_velocity = Vec3(1.0, -2.0, 0.5);
   world.addClump(c);
   for (int s = 0; s < 2000; ++s) world.step();
-  const Quat exact(Eigen::AngleAxisd(c.angular_velocity.norm() * world.time(), c.angular_velocity.normalized()));
+  const Quat exact(
+      Eigen::AngleAxisd(c.angular_velocity.norm() * world.time(), c.angular_velocity.normalized()));
   EXPECT_LT(angleBetween(world.orientation(0), exact), 1e-12);
   EXPECT_LT((world.angularVelocity(0) - c.angular_velocity).norm(), 1e-14);
 }
@@ -255,7 +257,7 @@ TEST(TranslationalLeapfrog, ProjectileIsExact) {
   const Vec3 exact = c.position + c.velocity * t + 0.5 * def.gravity * t * t;
   EXPECT_LT((world.position(0) - exact).norm(), 1e-12);
   EXPECT_LT((world.velocity(0) - (c.velocity + def.gravity * t)).norm(), 1e-12);
-  EXPECT_NEAR(world.energy().total(), 0.5 * world.mass(0) * c.velocity.squaredNorm() -
-                                          world.mass(0) * def.gravity.dot(c.position),
+  EXPECT_NEAR(world.energy().total(),
+              0.5 * world.mass(0) * c.velocity.squaredNorm() - world.mass(0) * def.gravity.dot(c.position),
               1e-9 * world.energy().total());
 }

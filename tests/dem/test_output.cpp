@@ -117,10 +117,11 @@ TEST(Output, NumbersReadBackBitForBit) {
 }
 
 TEST(Output, HeadersAreExactlyTheContract) {
-  EXPECT_STREQ(dem::kEnergyCsvHeader,
-               "step,time,kinetic_translational,kinetic_rotational,potential_gravity,elastic,dissipated_damping,"
-               "dissipated_friction,wall_work,momentum_x,momentum_y,momentum_z,angular_momentum_x,"
-               "angular_momentum_y,angular_momentum_z");
+  EXPECT_STREQ(
+      dem::kEnergyCsvHeader,
+      "step,time,kinetic_translational,kinetic_rotational,potential_gravity,elastic,dissipated_damping,"
+      "dissipated_friction,wall_work,momentum_x,momentum_y,momentum_z,angular_momentum_x,"
+      "angular_momentum_y,angular_momentum_z");
   EXPECT_STREQ(dem::kTrajectoryCsvHeader, "step,time,id,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz");
   dem::EnergyReport e;
   e.kinetic_translational = 1.0 / 3.0;
@@ -180,7 +181,8 @@ TEST(Output, CsvRowsReadBackExactlyAndPvdIsValidAfterEveryFrame) {
   EXPECT_TRUE(wellFormedXml(contacts));
   EXPECT_NE(contacts.find("Name=\"force_magnitude\""), std::string::npos);
   EXPECT_GT(world.contacts().size(), 0u) << "the scene should be in contact by now";
-  EXPECT_NE(contacts.find("NumberOfCells=\"" + std::to_string(world.contacts().size()) + "\""), std::string::npos);
+  EXPECT_NE(contacts.find("NumberOfCells=\"" + std::to_string(world.contacts().size()) + "\""),
+            std::string::npos);
 
   const auto energy = lines(readFile(dir / "energy.csv"));
   ASSERT_EQ(energy.size(), 1u + frames);
@@ -208,7 +210,8 @@ TEST(Output, CsvRowsReadBackExactlyAndPvdIsValidAfterEveryFrame) {
     const dem::Quat q = world.orientation(id);
     const double expected[] = {x.x(), x.y(), x.z(), q.w(), q.x(), q.y(), q.z(),
                                v.x(), v.y(), v.z(), w.x(), w.y(), w.z()};
-    for (int c = 0; c < 13; ++c) EXPECT_TRUE(sameBits(std::stod(f[3 + c]), expected[c])) << "column " << 3 + c;
+    for (int c = 0; c < 13; ++c)
+      EXPECT_TRUE(sameBits(std::stod(f[3 + c]), expected[c])) << "column " << 3 + c;
   }
 }
 
@@ -228,9 +231,7 @@ TEST(Output, ResumingDropsRowsAndFramesAfterTheCheckpointStep) {
   }
   // A kill in the middle of a row leaves a line without its newline.
   std::ofstream(dir / "energy.csv", std::ios::app) << "60,0.0012,1.5";
-  {
-    dem::OutputWriter resumed(dir.string(), options, 20);
-  }
+  { dem::OutputWriter resumed(dir.string(), options, 20); }
   const auto energy = lines(readFile(dir / "energy.csv"));
   ASSERT_EQ(energy.size(), 4u);  // header + steps 0, 10, 20
   EXPECT_EQ(split(energy.back())[0], "20");

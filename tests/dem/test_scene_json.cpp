@@ -92,8 +92,8 @@ TEST(SceneJson, AutoTimeStepAndDuration) {
   scene["time_step"] = "auto";
   const Scene s = parse(scene);
   EXPECT_TRUE(s.autoTimeStep());
-  EXPECT_EQ(s.stepsFor(1e-5), 1000);   // exact multiple: no extra step from round-off
-  EXPECT_EQ(s.stepsFor(3e-5), 334);    // ceil
+  EXPECT_EQ(s.stepsFor(1e-5), 1000);  // exact multiple: no extra step from round-off
+  EXPECT_EQ(s.stepsFor(3e-5), 334);   // ceil
 }
 
 struct BadField {
@@ -105,19 +105,24 @@ struct BadField {
 
 TEST(SceneJson, EveryBadFieldClassNamesItsJsonPath) {
   const std::vector<BadField> cases = {
-      {"negative", "/materials/stone/density", -1, "scene.json: /materials/stone/density: must be a positive number"},
-      {"wrong type", "/materials/stone/friction", "high", "scene.json: /materials/stone/friction: must be a non-negative"},
+      {"negative", "/materials/stone/density", -1,
+       "scene.json: /materials/stone/density: must be a positive number"},
+      {"wrong type", "/materials/stone/friction", "high",
+       "scene.json: /materials/stone/friction: must be a non-negative"},
       {"vector element type", "/gravity/1", "x", "scene.json: /gravity/1: must be a number"},
       {"vector size", "/clumps/0/position", json::array({1, 2}),
        "scene.json: /clumps/0/position: must be an array of 3 numbers"},
       {"unknown top-level key", "/gravty", json::array({0, 0, -9.81}), "scene.json: /gravty: unknown key"},
-      {"unknown material key", "/materials/stone/frition", 0.3, "scene.json: /materials/stone/frition: unknown key"},
+      {"unknown material key", "/materials/stone/frition", 0.3,
+       "scene.json: /materials/stone/frition: unknown key"},
       {"hertz key on linear", "/materials/stone/youngs_modulus", 1e9,
        "scene.json: /materials/stone/youngs_modulus: unknown key"},
-      {"unknown template", "/clumps/0/template", "c", "scene.json: /clumps/0/template: unknown template \"c\""},
+      {"unknown template", "/clumps/0/template", "c",
+       "scene.json: /clumps/0/template: unknown template \"c\""},
       {"unknown material", "/clumps/0/material", "glass", "scene.json: /clumps/0/material: unknown material"},
       {"wall material", "/walls/0/material", "glass", "scene.json: /walls/0/material: unknown material"},
-      {"time step word", "/time_step", "fast", "scene.json: /time_step: must be a positive number (s) or \"auto\""},
+      {"time step word", "/time_step", "fast",
+       "scene.json: /time_step: must be a positive number (s) or \"auto\""},
       {"time step zero", "/time_step", 0, "scene.json: /time_step: must be a positive number"},
       {"steps fraction", "/steps", 10.5, "scene.json: /steps: must be a positive integer"},
       {"steps and duration", "/duration", 1.0, "scene.json: /duration: give either"},
@@ -125,23 +130,28 @@ TEST(SceneJson, EveryBadFieldClassNamesItsJsonPath) {
       {"output flag", "/output/vtu", "yes", "scene.json: /output/vtu: must be true or false"},
       {"output key", "/output/evry", 10, "scene.json: /output/evry: unknown key"},
       {"wall type", "/walls/0/type", "sphere", "scene.json: /walls/0/type: must be \"plane\", \"disk\" or"},
-      {"wall normal", "/walls/0/normal", json::array({0, 0, 0}), "scene.json: /walls/0/normal: must be a non-zero"},
-      {"restitution", "/materials/stone/restitution", 1.5, "scene.json: /materials/stone/restitution: must be in"},
+      {"wall normal", "/walls/0/normal", json::array({0, 0, 0}),
+       "scene.json: /walls/0/normal: must be a non-zero"},
+      {"restitution", "/materials/stone/restitution", 1.5,
+       "scene.json: /materials/stone/restitution: must be in"},
       {"contact law", "/materials/stone/contact", "jkr", "scene.json: /materials/stone/contact: must be"},
       {"orientation", "/clumps/0/orientation", json::array({1, 1, 0, 0}),
        "scene.json: /clumps/0/orientation: must be a unit quaternion"},
-      {"sphere radius", "/templates/b/spheres/1/radius", 0, "scene.json: /templates/b/spheres/1/radius: must be a positive"},
+      {"sphere radius", "/templates/b/spheres/1/radius", 0,
+       "scene.json: /templates/b/spheres/1/radius: must be a positive"},
       {"sphere key", "/templates/b/spheres/0/centre", json::array({0, 0, 0}),
        "scene.json: /templates/b/spheres/0/centre: unknown key"},
       {"clumps type", "/clumps", json::object(), "scene.json: /clumps: must be an array"},
       {"escaped name", "/materials/a~1b", json::object({{"density", -2}}),
        "scene.json: /materials/a~1b/density: must be a positive number"},
-      {"motion type", "/walls/0/motion", json::object({{"type", "wobble"}}), "scene.json: /walls/0/motion/type: must be"},
+      {"motion type", "/walls/0/motion", json::object({{"type", "wobble"}}),
+       "scene.json: /walls/0/motion/type: must be"},
       {"motion key", "/walls/0/motion", json::object({{"type", "velocity"}, {"speed", 1}}),
        "scene.json: /walls/0/motion/speed: unknown key"},
       {"servo area", "/walls/0/motion", json::object({{"type", "servo"}, {"target_pressure", 6e5}}),
        "scene.json: /walls/0/motion/area: missing"},
-      {"servo target", "/walls/0/motion", json::object({{"type", "servo"}}), "scene.json: /walls/0/motion: servo needs"},
+      {"servo target", "/walls/0/motion", json::object({{"type", "servo"}}),
+       "scene.json: /walls/0/motion: servo needs"},
       {"inertia not symmetric", "/templates/b",
        json::parse(R"({"spheres": [{"center": [0,0,0], "radius": 0.01}], "mass": 1, "centroid": [0,0,0],
                       "inertia": [[1,0.5,0],[0,1,0],[0,0,1]]})"),
@@ -153,7 +163,8 @@ TEST(SceneJson, EveryBadFieldClassNamesItsJsonPath) {
       {"partial inline override", "/templates/b",
        json::parse(R"({"spheres": [{"center": [0,0,0], "radius": 0.01}], "mass": 1, "centroid": [0,0,0]})"),
        "scene.json: /templates/b/inertia: missing"},
-      {"template without spheres", "/templates/b", json::object(), "scene.json: /templates/b: needs \"file\""},
+      {"template without spheres", "/templates/b", json::object(),
+       "scene.json: /templates/b: needs \"file\""},
       {"missing template file", "/templates/b", json::object({{"file", "nope.clump.json"}}),
        "scene.json: /templates/b/file: template file"},
   };
@@ -297,12 +308,14 @@ TEST(SceneJson, TemplateFileWithoutUnitsIsAnError) {
 
 TEST(SceneJson, BadTemplateFileNamesTheTemplateFile) {
   const auto dir = clumpkit::test::scratchDir("scene_json_badtemplate");
-  std::ofstream(dir / "bad.clump.json") << R"({"format": "clumpkit-clump", "version": 1, "source": {"units": "mm"},
+  std::ofstream(dir / "bad.clump.json")
+      << R"({"format": "clumpkit-clump", "version": 1, "source": {"units": "mm"},
     "spheres": [{"center": [0, 0], "radius": 1}]})";
   json scene = baseScene();
   scene["templates"]["a"] = {{"file", "bad.clump.json"}};
   const std::string message = errorOf(scene, dir.string());
-  EXPECT_NE(message.find("bad.clump.json: /spheres/0/center: must be an array of 3 numbers"), std::string::npos)
+  EXPECT_NE(message.find("bad.clump.json: /spheres/0/center: must be an array of 3 numbers"),
+            std::string::npos)
       << message;
 }
 

@@ -135,7 +135,8 @@ TEST(Frames, OrientationReportsTemplateToWorld) {
   EXPECT_LT((world.principalMoments(0) - Vec3(1e-6, 2e-6, 2.5e-6)).norm(), 1e-18);
   // L = R I R^T w in the world frame.
   const Mat3 r = c.orientation.toRotationMatrix();
-  EXPECT_LT((world.angularMomentum(0) - r * shape.inertia * r.transpose() * c.angular_velocity).norm(), 1e-18);
+  EXPECT_LT((world.angularMomentum(0) - r * shape.inertia * r.transpose() * c.angular_velocity).norm(),
+            1e-18);
 }
 
 TEST(Validation, BadDefinitionsSayWhatIsWrong) {

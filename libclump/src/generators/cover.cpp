@@ -14,21 +14,21 @@
 
 #include <algorithm>
 #include <array>
-#include <numeric>
 #include <cmath>
 #include <map>
+#include <numeric>
 #include <queue>
 
 namespace clumpkit::clump::detail {
 
 namespace {
 
-constexpr int kGridCells = 64;        // evaluation cells along the mesh's longest side
-constexpr int kSeedPoints = 2500;     // interior points pushed to the medial axis
+constexpr int kGridCells = 64;     // evaluation cells along the mesh's longest side
+constexpr int kSeedPoints = 2500;  // interior points pushed to the medial axis
 constexpr double kMarginFraction = 0.12;
 
 class CoverSource : public SphereSource {
-public:
+ public:
   CoverSource(const GeneratorInput& input, int cap) : in_(input), cap_(cap) {
     buildGrid();
     buildCandidates();
@@ -68,7 +68,7 @@ public:
     return spheres;
   }
 
-private:
+ private:
   // ---- evaluation grid -------------------------------------------------------------------------------
   void buildGrid() {
     const LocalMesh& m = in_.local;
@@ -100,7 +100,8 @@ private:
       for (int j = 0; j < n_[1]; ++j) {
         const size_t row = static_cast<size_t>(k * n_[1] + j) * static_cast<size_t>(n_[0] + 1);
         for (int i = 0; i < n_[0]; ++i)
-          row_prefix_[row + static_cast<size_t>(i) + 1] = row_prefix_[row + static_cast<size_t>(i)] + (inside_[index(i, j, k)] ? 1 : -1);
+          row_prefix_[row + static_cast<size_t>(i) + 1] =
+              row_prefix_[row + static_cast<size_t>(i)] + (inside_[index(i, j, k)] ? 1 : -1);
       }
     lo_ = corner_ - Eigen::Vector3d::Constant(0.5 * h_);
     hi_ = lo_ + h_ * Eigen::Vector3d(n_[0], n_[1], n_[2]);
@@ -110,10 +111,12 @@ private:
   Eigen::Vector3d cellCentre(int i, int j, int k) const { return corner_ + h_ * Eigen::Vector3d(i, j, k); }
 
   bool fitsGrid(const Sphere& s) const {
-    return (s.center.array() - s.radius > lo_.array()).all() && (s.center.array() + s.radius < hi_.array()).all();
+    return (s.center.array() - s.radius > lo_.array()).all() &&
+           (s.center.array() + s.radius < hi_.array()).all();
   }
 
-  // Calls f(first cell index, i0, i1) for every x-row span of cells whose centres are strictly inside the ball.
+  // Calls f(first cell index, i0, i1) for every x-row span of cells whose centres are strictly inside the
+  // ball.
   template <class F>
   void forEachSpan(const Sphere& s, F&& f) const {
     const double r2 = s.radius * s.radius;
@@ -171,18 +174,21 @@ private:
     const int n_seeds = static_cast<int>(std::min<size_t>(kSeedPoints, interior_cells.size()));
     std::vector<Eigen::Vector3d> seeds(static_cast<size_t>(n_seeds));
     for (int s = 0; s < n_seeds; ++s) {  // partial Fisher-Yates: distinct cells, seeded
-      const size_t pick = static_cast<size_t>(s) + static_cast<size_t>(rng.uniform() * (interior_cells.size() - s));
+      const size_t pick =
+          static_cast<size_t>(s) + static_cast<size_t>(rng.uniform() * (interior_cells.size() - s));
       std::swap(interior_cells[static_cast<size_t>(s)], interior_cells[pick]);
       const size_t c = interior_cells[static_cast<size_t>(s)];
       const int i = static_cast<int>(c % n_[0]), j = static_cast<int>((c / n_[0]) % n_[1]),
                 k = static_cast<int>(c / (static_cast<size_t>(n_[0]) * n_[1]));
       seeds[static_cast<size_t>(s)] =
-          cellCentre(i, j, k) + 0.4 * h_ * Eigen::Vector3d(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5);
+          cellCentre(i, j, k) +
+          0.4 * h_ * Eigen::Vector3d(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5);
     }
     std::vector<Sphere> medial(seeds.size());
     const double size = (in_.local.high - in_.local.low).maxCoeff();
 #pragma omp parallel for schedule(dynamic, 16) num_threads(in_.threads)
-    for (int s = 0; s < n_seeds; ++s) medial[static_cast<size_t>(s)] = medialBall(seeds[static_cast<size_t>(s)], size);
+    for (int s = 0; s < n_seeds; ++s)
+      medial[static_cast<size_t>(s)] = medialBall(seeds[static_cast<size_t>(s)], size);
     const double r_min = std::max(0.75 * h_, in_.options.min_radius);
     // Many seeds reach the same medial ball; keep one per (quarter-cell) centre and radius.
     std::vector<std::array<long, 4>> keys;
@@ -196,7 +202,8 @@ private:
     }
     std::vector<size_t> by_key(keys.size());
     std::iota(by_key.begin(), by_key.end(), 0);
-    std::sort(by_key.begin(), by_key.end(), [&](size_t a, size_t b) { return keys[a] < keys[b] || (keys[a] == keys[b] && a < b); });
+    std::sort(by_key.begin(), by_key.end(),
+              [&](size_t a, size_t b) { return keys[a] < keys[b] || (keys[a] == keys[b] && a < b); });
     std::vector<uint8_t> duplicate(keys.size(), 0);
     for (size_t t = 1; t < by_key.size(); ++t)
       if (keys[by_key[t]] == keys[by_key[t - 1]]) duplicate[by_key[t]] = 1;
@@ -396,7 +403,8 @@ private:
     resetCoverage(*spheres);
     // Coordinate descent on (x, y, z, r) with shrinking steps; a move is kept only if it lowers the
     // symmetric difference, so the objective never rises.
-    const Eigen::Vector3d axes[3] = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()};
+    const Eigen::Vector3d axes[3] = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
+                                     Eigen::Vector3d::UnitZ()};
     for (double step_cells : {1.5, 1.0, 0.6, 0.35}) {
       const double step = step_cells * h_;
       for (int pass = 0; pass < 2; ++pass) {

@@ -66,7 +66,8 @@ std::vector<double> squaredEdt(const Voxels& vox) {
   std::vector<double> g(vox.solid.size());
   for (size_t c = 0; c < g.size(); ++c) g[c] = vox.solid[c] ? std::numeric_limits<double>::infinity() : 0.0;
   const int longest = std::max({vox.n[0], vox.n[1], vox.n[2]});
-  std::vector<double> f(static_cast<size_t>(longest)), d(static_cast<size_t>(longest)), z(static_cast<size_t>(longest) + 1);
+  std::vector<double> f(static_cast<size_t>(longest)), d(static_cast<size_t>(longest)),
+      z(static_cast<size_t>(longest) + 1);
   std::vector<int> v(static_cast<size_t>(longest));
   for (int axis = 0; axis < 3; ++axis) {
     const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
@@ -103,7 +104,8 @@ std::unique_ptr<SphereSource> makeEdtSource(const GeneratorInput& input, int cap
   const Eigen::Vector3d extent = m.high - m.low;
   Voxels vox;
   vox.h = extent.maxCoeff() / div;
-  for (int a = 0; a < 3; ++a) vox.n[a] = static_cast<int>(std::ceil(extent[a] / vox.h)) + 2;  // one empty layer
+  for (int a = 0; a < 3; ++a)
+    vox.n[a] = static_cast<int>(std::ceil(extent[a] / vox.h)) + 2;  // one empty layer
   // Voxel centres are laid out symmetrically about the bounding box.
   for (int a = 0; a < 3; ++a) vox.corner[a] = m.low[a] + 0.5 * extent[a] - 0.5 * (vox.n[a] - 1) * vox.h;
   const ZLines lines = rasterizeZ(m, vox.corner.x(), vox.corner.y(), vox.h, vox.n[0], vox.n[1]);
@@ -113,7 +115,8 @@ std::unique_ptr<SphereSource> makeEdtSource(const GeneratorInput& input, int cap
       const auto& in = lines.at(i, j);
       for (size_t s = 0; s + 1 < in.size(); s += 2) {
         const int k0 = std::max(0, static_cast<int>(std::ceil((in[s] - vox.corner.z()) / vox.h)));
-        const int k1 = std::min(vox.n[2] - 1, static_cast<int>(std::floor((in[s + 1] - vox.corner.z()) / vox.h)));
+        const int k1 =
+            std::min(vox.n[2] - 1, static_cast<int>(std::floor((in[s + 1] - vox.corner.z()) / vox.h)));
         for (int k = k0; k <= k1; ++k) vox.solid[vox.index(i, j, k)] = 1;
       }
     }

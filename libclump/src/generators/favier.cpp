@@ -10,7 +10,7 @@ namespace clumpkit::clump::detail {
 namespace {
 
 class FavierSource : public SphereSource {
-public:
+ public:
   FavierSource(const GeneratorInput& input, int cap) : input_(input), cap_(cap) {
     axis_ = input.mass.principal_axes.col(0);  // smallest moment: the long axis
     centroid_ = input.mass.centroid - input.local.origin;
@@ -35,7 +35,7 @@ public:
     return out;
   }
 
-private:
+ private:
   const GeneratorInput& input_;
   int cap_;
   Eigen::Vector3d axis_, centroid_;

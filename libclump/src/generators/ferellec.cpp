@@ -30,7 +30,8 @@ std::unique_ptr<SphereSource> makeFerellecSource(const GeneratorInput& input, in
   std::vector<int> order(static_cast<size_t>(nv));
   std::iota(order.begin(), order.end(), 0);
   Rng rng(o.seed);
-  for (int i = nv - 1; i > 0; --i) std::swap(order[static_cast<size_t>(i)], order[static_cast<size_t>(rng.below(i + 1))]);
+  for (int i = nv - 1; i > 0; --i)
+    std::swap(order[static_cast<size_t>(i)], order[static_cast<size_t>(rng.below(i + 1))]);
   std::vector<uint8_t> covered(static_cast<size_t>(nv), 0);
   int n_covered = 0;
   Spheres sequence;

@@ -7,7 +7,9 @@
 
 #include "signed_distance.hpp"
 
+#include <algorithm>
 #include <memory>
+#include <utility>
 
 namespace clumpkit::clump::detail {
 
@@ -20,7 +22,7 @@ struct GeneratorInput {
 };
 
 class SphereSource {
-public:
+ public:
   virtual ~SphereSource() = default;
   /// The most spheres this source can make (the cap, or fewer when the method runs out).
   virtual int maxCount() = 0;
@@ -39,7 +41,7 @@ std::unique_ptr<SphereSource> makeFavierSource(const GeneratorInput& input, int 
 
 /// Serves prefixes of one precomputed sequence (EDT, Ferellec: their sphere n never depends on the cap).
 class SequenceSource : public SphereSource {
-public:
+ public:
   explicit SequenceSource(Spheres sequence) : sequence_(std::move(sequence)) {}
   int maxCount() override { return static_cast<int>(sequence_.size()); }
   Spheres make(int n) override {
@@ -47,7 +49,7 @@ public:
     return Spheres(sequence_.begin(), sequence_.begin() + n);
   }
 
-private:
+ private:
   Spheres sequence_;
 };
 

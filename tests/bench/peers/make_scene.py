@@ -9,6 +9,8 @@ Standard library only (no numpy). Subcommands:
            in a box of plane walls; union mass properties computed here (exact 1-D column integration).
   bed      --state STATE.json --lammps-dump FINAL.dump -o BED.json
            turn a settled LAMMPS run into a dense-bed state (poses fitted to the templates, velocities 0).
+  tile     --bed BED.json --times K -o BIG.json
+           K x K copies of a settled bed side by side (the bed of K^2 N clumps from the bed of N).
   write    --state STATE.json --steps S -o DIR [--settle]
            write every code's input in DIR/{lammps,liggghts,yade,clumpkit}; --settle writes only a damped
            LAMMPS run that produces the dense bed.
@@ -48,9 +50,9 @@ PARAMS = {
     # settling run (LAMMPS, produces the dense bed): mass-proportional normal/tangential damping
     "settle_gamma_n": 2.0e4,  # 1/s   (F = -m_eff gamma_n v_n), zeta ~ 0.2-0.3
     "settle_gamma_t": 1.0e4,
-    "settle_time_step": 5.0e-6,  # s, larger than the benchmark's: the bed only has to come to rest
-    "settle_steps": 26000,
-    "settle_viscous_steps": 8000,  # then a global drag phase to remove what is left
+    "settle_time_step": 3.0e-6,  # s (0.12 sqrt(m_min / kn), damped)
+    "settle_steps": 40000,
+    "settle_viscous_steps": 13000,  # then a global drag phase to remove what is left
     "settle_viscous_gamma": 5.0e-3,  # kg/s per atom
 }
 
@@ -242,10 +244,9 @@ def summed_mass_properties(spheres, density):
   return mass, com, inertia
 
 
-def make_template(rng):
+def make_template(rng, n):
   p = PARAMS
   while True:
-    n = rng.randint(4, 8)
     spheres = [([0.0, 0.0, 0.0], rng.uniform(p["radius_min"], p["radius_max"]))]
     tries = 0
     while len(spheres) < n and tries < 1000:
@@ -293,7 +294,8 @@ def world_spheres(state):
 def cmd_state(args):
   p = PARAMS
   rng = random.Random(args.seed)
-  templates = [make_template(rng) for _ in range(p["templates"])]
+  # 4, 5, 6, 7, 8, 4, ... spheres: every size from 4 to 8 appears, 6 on average
+  templates = [make_template(rng, 4 + i % 5) for i in range(p["templates"])]
   n = args.n
   layers = p["layers"]
   per_layer = math.ceil(n / layers)
@@ -376,6 +378,28 @@ def cmd_bed(args):
   write_json(args.output, state)
   print(f"{args.output}: dense bed of {len(state['clumps'])} clumps, top {top*1e3:.1f} mm, "
         f"pose fit rms {worst:.2e} m")
+
+
+def cmd_tile(args):
+  """A bed of k^2 N clumps: k x k copies of a settled bed of N, side by side (the falling lattices of N and
+  k^2 N clumps have boxes of exactly 1 and k cells per side, so the copies fill the larger box)."""
+  bed = read_json(args.bed)
+  k = args.times
+  lx = bed["box"]["x"][1] - bed["box"]["x"][0]
+  ly = bed["box"]["y"][1] - bed["box"]["y"][0]
+  clumps = []
+  for j in range(k):
+    for i in range(k):
+      for c in bed["clumps"]:
+        d = dict(c)
+        d["position"] = [c["position"][0] + i * lx, c["position"][1] + j * ly, c["position"][2]]
+        clumps.append(d)
+  bed["clumps"] = clumps
+  bed["box"]["x"] = [bed["box"]["x"][0], bed["box"]["x"][0] + k * lx]
+  bed["box"]["y"] = [bed["box"]["y"][0], bed["box"]["y"][0] + k * ly]
+  bed["tiled_from"] = {"bed": os.path.basename(args.bed), "times": k}
+  write_json(args.output, bed)
+  print(f"{args.output}: dense bed of {len(clumps)} clumps ({k} x {k} copies of {os.path.basename(args.bed)})")
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -730,6 +754,10 @@ def main():
   a.add_argument("--state", required=True)
   a.add_argument("--lammps-dump", required=True)
   a.add_argument("-o", "--output", required=True)
+  a = sp.add_parser("tile")
+  a.add_argument("--bed", required=True)
+  a.add_argument("--times", type=int, required=True)
+  a.add_argument("-o", "--output", required=True)
   a = sp.add_parser("write")
   a.add_argument("--state", required=True)
   a.add_argument("--steps", type=int, default=20000)
@@ -745,7 +773,7 @@ def main():
   a.add_argument("--dump", required=True)
   a.add_argument("-o", "--output", required=True)
   args = ap.parse_args()
-  {"state": cmd_state, "bed": cmd_bed, "write": cmd_write, "count": cmd_count, "ligmap": cmd_ligmap}[args.cmd](args)
+  {"state": cmd_state, "bed": cmd_bed, "tile": cmd_tile, "write": cmd_write, "count": cmd_count, "ligmap": cmd_ligmap}[args.cmd](args)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,8 @@
 #     --reps 2                repetitions of every timed run
 #     --quick                 smoke test: N = 100, 2,000 steps, 1 repetition
 #     --no-install            do not apt-get missing packages
+#     --first-rep K           number the repetitions from K (to add repetitions in a later invocation)
+#     --report [SESSION|all]  only print the table from results.csv (all sessions, or one) and exit
 # Output: one table on stdout; every run in $OUT/results.csv (default build/bench/peers/), run folders under
 # $OUT/runs/, generated scenes under $OUT/scenes/, dense beds cached as $OUT/beds/bed_N<N>.json.
 set -euo pipefail
@@ -32,6 +34,8 @@ THREADS="1 2"
 STEPS=20000
 REPS=2
 INSTALL=1
+FIRST_REP=1
+REPORT=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --sizes) SIZES=$2; shift 2 ;;
@@ -42,7 +46,9 @@ while [ $# -gt 0 ]; do
     --reps) REPS=$2; shift 2 ;;
     --quick) SIZES=100; STEPS=2000; REPS=1; shift ;;
     --no-install) INSTALL=0; shift ;;
-    -h | --help) sed -n '3,22p' "$0"; exit 0 ;;
+    --first-rep) FIRST_REP=$2; shift 2 ;;
+    --report) REPORT=all; if [ $# -ge 2 ]; then REPORT=$2; shift; fi; shift ;;
+    -h | --help) awk 'NR > 2 && !/^#/ {exit} NR > 2 {sub(/^# ?/, ""); print}' "$0"; exit 0 ;;
     *) echo "run_peers.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -103,10 +109,9 @@ steps_for() { # code variant n
 mkdir -p "$OUT/scenes" "$OUT/beds" "$OUT/runs"
 CSV=$OUT/results.csv
 if [ ! -f "$CSV" ]; then
-  echo "date,code,version,variant,clumps,spheres,threads,parallel,steps,rep,loop_s,wall_s,sphere_steps_per_s,peak_rss_mb,contacts_sphere_sphere,contacts_sphere_wall,mass_convention,status" > "$CSV"
+  echo "session,date,code,version,variant,clumps,spheres,threads,parallel,steps,rep,loop_s,wall_s,sphere_steps_per_s,peak_rss_mb,contacts_sphere_sphere,contacts_sphere_wall,mass_convention,status" > "$CSV"
 fi
-SUMMARY=$(mktemp)
-trap 'rm -f "$SUMMARY"' EXIT
+SESSION=$(date +%Y%m%dT%H%M%S)
 
 # ---------------------------------------------------------------------------------------------- scenes
 state_file() { # variant n -> path of the state JSON (builds it, and the dense bed, if needed)
@@ -118,6 +123,15 @@ state_file() { # variant n -> path of the state JSON (builds it, and the dense b
     return
   fi
   local bed=$OUT/beds/bed_N$n.json
+  # beds of 4,000, 9,000, 16,000 ... clumps tile the settled bed of 1,000 (k x k copies; same templates,
+  # boxes of exactly k times the width): settling 24,000 spheres would cost far more than the benchmark
+  local k
+  k=$(python3 -c "import math; k = math.isqrt($n // 1000); print(k if k > 1 and k * k * 1000 == $n else 0)")
+  if [ ! -f "$bed" ] && [ "$k" != 0 ]; then
+    local base
+    base=$(state_file bed 1000)
+    $MAKE tile --bed "$base" --times "$k" -o "$bed" >&2
+  fi
   if [ ! -f "$bed" ]; then
     local dir=$OUT/scenes/settle_N$n
     rm -rf "$dir"
@@ -175,8 +189,7 @@ run_one() { # code variant n threads rep
       parallel="--threads $threads"
       if ! clumpkit_ready; then
         echo "clumpkit: not built ($CLUMPKIT run unavailable)"
-        echo "$(date -Is),clumpkit,,$variant,$n,$spheres,$threads,$parallel,$steps,$rep,,,,,,,$(convention clumpkit),not built" >> "$CSV"
-        echo "$variant $n clumpkit $threads $steps - - - - - not-built" >> "$SUMMARY"
+        echo "$SESSION,$(date -Is),clumpkit,,$variant,$n,$spheres,$threads,$parallel,$steps,$rep,,,,,,,$(convention clumpkit),not built" >> "$CSV"
         return
       fi
       cmd=("${timev[@]}" time.0.txt "$CLUMPKIT" run scene.json -o out --threads "$threads")
@@ -190,7 +203,10 @@ run_one() { # code variant n threads rep
   case "$code" in
     lammps | liggghts) loop=$(grep -h 'Loop time of' "$rdir/out.txt" | tail -1 | awk '{print $4}') ;;
     yade) loop=$(grep -h YADE_LOOP_TIME "$rdir/out.txt" | awk '{print $2}') ;;
-    clumpkit) loop=$wall ;; # clumpkit's own figure includes setup and output
+    clumpkit) # its own "ran N steps in T s" line (the step loop); else the whole process
+      loop=$(sed -n 's/^ran [0-9]* steps in \([0-9.eE+-]*\) s.*/\1/p' "$rdir/out.txt" | tail -1)
+      [ -n "$loop" ] || loop=$wall
+      ;;
   esac
   [ -n "$loop" ] || status=failed
   rss=$(cat "$rdir"/time.*.txt 2> /dev/null | awk -F': ' '/Maximum resident set size/ {s += $2} END {printf "%.1f", s / 1024}')
@@ -209,18 +225,55 @@ run_one() { # code variant n threads rep
   fi
   local rate=""
   [ -n "$loop" ] && rate=$(python3 -c "print(f'{$spheres * $steps / $loop:.4g}')")
-  echo "$(date -Is),$code,$(version "$code"),$variant,$n,$spheres,$threads,$parallel,$steps,$rep,$loop,$wall,$rate,$rss,$ss,$sw,$(convention "$code"),$status" >> "$CSV"
-  echo "$variant $n $code $threads $steps ${loop:--} ${rate:--} ${rss:--} ${ss:--} ${sw:--} $status" >> "$SUMMARY"
+  echo "$SESSION,$(date -Is),$code,$(version "$code"),$variant,$n,$spheres,$threads,$parallel,$steps,$rep,$loop,$wall,$rate,$rss,$ss,$sw,$(convention "$code"),$status" >> "$CSV"
   printf '%-8s N=%-5s %-9s t=%s steps=%-6s loop %8ss  %9s sphere-steps/s  %7s MB  contacts %s+%s  %s\n' \
     "$variant" "$n" "$code" "$threads" "$steps" "${loop:--}" "${rate:--}" "${rss:--}" "${ss:--}" "${sw:--}" "$status" >&2
 }
 
+# ---------------------------------------------------------------------------------------------- table
+print_table() { # [session]: best repetition per (variant, N, code, threads) from results.csv
+  echo "Peer benchmark table ($CSV${1:+, session $1}); $(nproc) cores; M = 1e6 sphere-steps/s, best of the"
+  echo "repetitions (range in brackets); loop = the code's own step-loop timer; mass = clump mass convention"
+  python3 - "$CSV" "${1:-}" << 'EOF'
+import csv, sys
+groups = {}
+for row in csv.DictReader(open(sys.argv[1])):
+    if sys.argv[2] and row["session"] != sys.argv[2]:
+        continue
+    key = (row["variant"], int(row["clumps"]), row["code"], int(row["threads"]))
+    groups.setdefault(key, []).append(row)
+conv = {"lammps": "sum", "liggghts": "union", "yade": "sum", "clumpkit": "union"}
+print(f"{'variant':8} {'N':>5} {'spheres':>7} {'code':9} {'thr':>3} {'steps':>6} {'loop s':>8} {'wall s':>8} "
+      f"{'M sph-st/s':>17} {'peak MB':>8} {'ss+sw contacts':>15} {'mass':5} {'reps':>4} status")
+for key in sorted(groups, key=lambda k: (k[0] != "falling", k[1], k[2], k[3])):
+    rows = groups[key]
+    ok = [r for r in rows if r["status"] == "ok" and r["sphere_steps_per_s"]]
+    if not ok:
+        r = rows[-1]
+        print(f"{key[0]:8} {key[1]:>5} {r['spheres']:>7} {key[2]:9} {key[3]:>3} {r['steps']:>6} {'-':>8} {'-':>8} "
+              f"{'-':>17} {'-':>8} {'-':>15} {conv.get(key[2], '?'):5} {len(rows):>4} {r['status']}")
+        continue
+    rates = [float(r["sphere_steps_per_s"]) for r in ok]
+    b = max(ok, key=lambda r: float(r["sphere_steps_per_s"]))
+    rate = f"{max(rates) / 1e6:.2f}" + (f" ({min(rates) / 1e6:.2f}-{max(rates) / 1e6:.2f})" if len(ok) > 1 else "")
+    contacts = f"{b['contacts_sphere_sphere'] or '-'}+{b['contacts_sphere_wall'] or '-'}"
+    print(f"{key[0]:8} {key[1]:>5} {b['spheres']:>7} {key[2]:9} {key[3]:>3} {b['steps']:>6} "
+          f"{float(b['loop_s']):>8.2f} {float(b['wall_s']):>8.2f} {rate:>17} {b['peak_rss_mb']:>8} {contacts:>15} "
+          f"{conv.get(key[2], '?'):5} {len(rows):>4} ok")
+EOF
+}
+
 # ---------------------------------------------------------------------------------------------- main
+if [ -n "$REPORT" ]; then
+  [ "$REPORT" = all ] && REPORT=""
+  print_table "$REPORT"
+  exit 0
+fi
 echo "peer benchmark $(date -Is) on $(nproc) cores; load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
 for variant in $VARIANTS; do
   for n in $SIZES; do
     state_file "$variant" "$n" > /dev/null
-    for rep in $(seq 1 "$REPS"); do
+    for rep in $(seq "$FIRST_REP" $((FIRST_REP + REPS - 1))); do
       for threads in $THREADS; do
         for code in $CODES; do
           run_one "$code" "$variant" "$n" "$threads" "$rep"
@@ -231,23 +284,5 @@ for variant in $VARIANTS; do
 done
 
 echo
-echo "Peer benchmark, $(date -Is), $(nproc) cores, seed $SEED; best of $REPS repetition(s); M = 1e6 sphere-steps/s"
-python3 - "$SUMMARY" << 'EOF'
-import sys
-rows = {}
-for line in open(sys.argv[1]):
-    v, n, code, t, steps, loop, rate, rss, ss, sw, status = line.split()
-    key = (v, int(n), code, int(t))
-    best = rows.get(key)
-    if best is None or (rate != "-" and (best[2] == "-" or float(rate) > float(best[2]))):
-        rows[key] = (steps, loop, rate, rss, ss, sw, status)
-conv = {"lammps": "sum", "liggghts": "union", "yade": "sum", "clumpkit": "union"}
-print(f"{'variant':8} {'N':>5} {'code':9} {'thr':>3} {'steps':>6} {'loop s':>8} {'M sph-st/s':>10} "
-      f"{'peak MB':>8} {'ss+sw contacts':>15} {'mass':6} status")
-for key in sorted(rows, key=lambda k: (k[0] != "falling", k[1], k[2], k[3])):
-    steps, loop, rate, rss, ss, sw, status = rows[key]
-    r = f"{float(rate) / 1e6:.2f}" if rate != "-" else "-"
-    print(f"{key[0]:8} {key[1]:>5} {key[2]:9} {key[3]:>3} {steps:>6} {loop:>8} {r:>10} {rss:>8} "
-          f"{ss + '+' + sw:>15} {conv[key[2]]:6} {status}")
-EOF
-echo "results appended to $CSV"
+print_table "$SESSION"
+echo "results appended to $CSV (session $SESSION)"

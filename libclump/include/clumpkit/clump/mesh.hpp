@@ -12,7 +12,7 @@ namespace clumpkit::clump {
 
 /// Thrown for bad input: the message names the file (when there is one) and the problem.
 class Error : public std::runtime_error {
-public:
+ public:
   using std::runtime_error::runtime_error;
 };
 

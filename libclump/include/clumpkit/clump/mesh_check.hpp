@@ -12,40 +12,48 @@ namespace clumpkit::clump {
 struct MeshReport {
   int vertices = 0;
   int faces = 0;
-  bool closed = false;            ///< no border edges
-  bool manifold = false;          ///< no edge shared by more than two faces, no non-manifold vertices
-                                  ///< (borders are allowed: see closed)
-  bool outward_oriented = false;  ///< closed, consistently oriented, every component with positive volume
-  int self_intersecting_pairs = 0;  ///< as CGAL::PMP::self_intersections counts them, degenerate faces
-                                    ///< left out
-  int degenerate_faces = 0;       ///< zero-area faces or faces with repeated vertices
-  int duplicate_faces = 0;
-  int components = 0;             ///< connected components (by shared edges)
+  bool closed = false;  ///< no border edges
+  /// No edge shared by more than two faces and no non-manifold vertices (borders are allowed: see closed).
+  bool manifold = false;
+  /// Closed, consistently oriented, and every component has a positive volume.
+  bool outward_oriented = false;
+  /// Pairs of faces that intersect other than in a shared edge or vertex, as CGAL's
+  /// PMP::self_intersections counts them but without its (f, f) entries for degenerate faces.
+  int self_intersecting_pairs = 0;
+  int degenerate_faces = 0;  ///< zero-area faces or faces with repeated vertices
+  int duplicate_faces = 0;   ///< extra copies of a face (same three vertices, either orientation)
+  int components = 0;        ///< connected components (by shared edges)
   int border_edges = 0;
-  double volume = 0.0;            ///< signed volume in file units^3
+  double volume = 0.0;               ///< signed volume in file units^3
   std::vector<std::string> repairs;  ///< one line per repair made (also reported as warnings)
   // Details behind the flags above.
-  int non_manifold_edges = 0;      ///< edges shared by more than two faces
-  int non_manifold_vertices = 0;   ///< vertices whose faces form more than one fan
-  int inconsistent_edges = 0;      ///< edges whose two faces traverse them in the same direction
-  int isolated_vertices = 0;       ///< vertices used by no face
-  double area = 0.0;               ///< surface area in file units^2
+  int non_manifold_edges = 0;     ///< edges shared by more than two faces
+  int non_manifold_vertices = 0;  ///< vertices whose faces form more than one fan
+  int inconsistent_edges = 0;     ///< edges whose two faces traverse them in the same direction
+  int isolated_vertices = 0;      ///< vertices used by no face
+  double area = 0.0;              ///< surface area in file units^2
 };
 
-/// Reports the properties of `mesh` without changing it.
+/// Reports the properties of `mesh` without changing it. Throws Error for face indices out of range or
+/// non-finite coordinates.
 MeshReport checkMesh(const Mesh& mesh);
 
 struct RepairOptions {
   bool wrap = false;                  ///< rebuild a watertight surface with an alpha wrap (for broken scans)
   double wrap_alpha_fraction = 0.02;  ///< alpha as a fraction of the bounding-box diagonal
-  double wrap_offset_fraction = 0.002;///< offset as a fraction of the bounding-box diagonal
-  double max_hole_fraction = 0.02;    ///< a hole is filled if the patch filling it has at most this
-                                      ///< fraction of the surface area; larger holes are refused (unless wrap)
-  double max_stray_fraction = 0.1;    ///< components other than the largest are dropped (with a warning)
-                                      ///< if their volume (area, for open ones) is at most this fraction
-                                      ///< of the largest one's; bigger ones mean several particles: refused
-  bool wrap_always = false;           ///< with wrap: wrap even a mesh the safe repairs could fix (by
-                                      ///< default the wrap is the fallback when they cannot)
+  double wrap_offset_fraction = 0.002;  ///< offset as a fraction of the bounding-box diagonal
+  /// A hole is filled if the patch that closes it has at most this fraction of the surface area; larger
+  /// holes are refused (unless wrap).
+  double max_hole_fraction = 0.02;
+  /// A wrap that slips through holes wider than alpha encloses the open surface from both sides (its area
+  /// nears twice the input's); it is redone with alpha doubled, up to this fraction, and then refused.
+  double wrap_max_alpha_fraction = 0.2;
+  /// Components other than the largest are dropped (one warning each) if their volume (area, if any
+  /// component is open) is at most this fraction of the largest one's; bigger ones mean the file holds
+  /// several particles, which is refused.
+  double max_stray_fraction = 0.1;
+  /// With wrap: wrap even a mesh the safe repairs could fix (by default the wrap is the fallback).
+  bool wrap_always = false;
 };
 
 /// Repairs what is safe (orientation, duplicate and degenerate faces, small holes, stray components,

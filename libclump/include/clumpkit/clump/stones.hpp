@@ -19,18 +19,18 @@ enum class StoneKind {
   Dented      ///< rounded with a few concave dents (convexity below 1)
 };
 
-const char* stoneKindName(StoneKind kind);          ///< "crushed", "elongated", "flat", "dented"
+const char* stoneKindName(StoneKind kind);             ///< "crushed", "elongated", "flat", "dented"
 StoneKind stoneKindFromName(const std::string& name);  ///< throws Error for an unknown name
 
 struct StoneOptions {
   StoneKind kind = StoneKind::Crushed;
-  double size = 10.0;      ///< longest extent L (along the stone's own long axis), in `units`
-  int subdivisions = 4;    ///< icosphere levels: 20 * 4^n faces (3 -> 1280, 4 -> 5120); 1..7
-  std::uint64_t seed = 1;  ///< same seed and options give a bit-identical mesh on every platform
-  double roughness = -1.0; ///< RMS relative radial noise; negative = the kind's default
+  double size = 10.0;              ///< longest extent L (along the stone's own long axis), in `units`
+  int subdivisions = 4;            ///< icosphere levels: 20 * 4^n faces (3 -> 1280, 4 -> 5120); 1..7
+  std::uint64_t seed = 1;          ///< same seed and options give a bit-identical mesh on every platform
+  double roughness = -1.0;         ///< RMS relative radial noise; negative = the kind's default
   bool random_orientation = true;  ///< rotate the stone uniformly at random (seeded)
   Eigen::Vector3d center = Eigen::Vector3d::Zero();  ///< where the stone's star centre is placed
-  std::string units = "mm";  ///< recorded in Mesh::units
+  std::string units = "mm";                          ///< recorded in Mesh::units
 };
 
 /// Builds a subdivided icosphere deformed by a star-shaped radial function r(u) > 0 (facets, noise, dents

@@ -31,22 +31,23 @@ double ellipticF(double phi, double m);
 /// about the fixed angular momentum is the integral of a periodic rate, done once per period by 8-point
 /// Gauss-Legendre on 1024 panels (accurate to round-off).
 class FreeRigidBody {
-public:
+ public:
   FreeRigidBody(const Vec3& moments, const Vec3& omega0, const Quat& q0 = Quat::Identity());
   Vec3 omegaBody(double t) const;
   Vec3 omegaWorld(double t) const;
   Quat orientation(double t) const;
   Vec3 angularMomentumWorld() const { return angular_momentum_; }  ///< constant
-  double energy() const { return energy_; }                          ///< constant, J
-  double parameter() const { return m_; }                            ///< k^2 of the solution
+  double energy() const { return energy_; }                        ///< constant, J
+  double parameter() const { return m_; }                          ///< k^2 of the solution
   /// Time between successive sign changes of the two non-circulating body rates (2K / lambda); the
   /// intermediate-axis flip time. Infinite for a pure spin.
   double halfPeriod() const;
   /// Body axis (0, 1, 2) the angular momentum circulates about (the largest or smallest moment).
   int circulationAxis() const { return axes_[2]; }
 
-private:
-  double rateIntegral(double u) const;  ///< integral of the precession rate over [0, u] of the elliptic argument
+ private:
+  double rateIntegral(
+      double u) const;  ///< integral of the precession rate over [0, u] of the elliptic argument
   Vec3 moments_, omega0_;
   Quat q0_;
   std::array<int, 3> axes_{0, 1, 2};  ///< template axes playing (cn, sn, dn)
@@ -55,8 +56,8 @@ private:
   Vec3 angular_momentum_ = Vec3::Zero();
   double a_ = 0.0, b_ = 0.0, c_ = 0.0, lambda_ = 0.0, m_ = 0.0, u0_ = 0.0, k_ = 0.0;
   bool pure_spin_ = false;
-  Mat3 frame_ = Mat3::Identity();  ///< primed frame from template coordinates (rows)
-  Quat align_ = Quat::Identity();  ///< fixed rotation from the precession frame to the world
+  Mat3 frame_ = Mat3::Identity();   ///< primed frame from template coordinates (rows)
+  Quat align_ = Quat::Identity();   ///< fixed rotation from the precession frame to the world
   std::vector<double> cumulative_;  ///< rate integral at panel ends over one period [0, 2K]
   double period_integral_ = 0.0;
 };
@@ -81,10 +82,10 @@ struct AccuracyRow {
   std::string scenario;
   double dt = 0.0;
   std::int64_t steps = 0;
-  double seconds = 0.0;                 ///< wall time of the World's steps (the cost)
-  double orientation_error = 0.0;       ///< max angle between simulated and exact orientation, rad
-  double omega_error = 0.0;  ///< max |w - w_exact| / |w0| (tops), |v - v_exact| / speed scale (ballistic)
-  double energy_error = 0.0;            ///< max |E - E0| / E0 (kinetic, or total for ballistic cases)
+  double seconds = 0.0;            ///< wall time of the World's steps (the cost)
+  double orientation_error = 0.0;  ///< max angle between simulated and exact orientation, rad
+  double omega_error = 0.0;   ///< max |w - w_exact| / |w0| (tops), |v - v_exact| / speed scale (ballistic)
+  double energy_error = 0.0;  ///< max |E - E0| / E0 (kinetic, or total for ballistic cases)
   double angular_momentum_error = 0.0;  ///< max |L - L0| / |L0|
   double position_error = 0.0;          ///< max |x - x_exact|, m
   int flips = -1, flips_exact = -1;     ///< sign changes of the intermediate-axis rate (tops), sampled
@@ -92,12 +93,12 @@ struct AccuracyRow {
 
 struct ScenarioInfo {
   std::string name, description;
-  double duration = 0.0;                 ///< simulated seconds
-  std::vector<double> time_steps;        ///< the sweep (quick mode uses the first three)
+  double duration = 0.0;           ///< simulated seconds
+  std::vector<double> time_steps;  ///< the sweep (quick mode uses the first three)
 };
 
 /// The scenarios: top_intermediate, top_near_major, top_rod, top_flat, top_long (1e6 steps),
-/// free_fall, projectile, projectile_far (1 km from the origin).
+/// spin_up (constant torque), free_fall, projectile, projectile_far (1 km from the origin).
 std::vector<ScenarioInfo> scenarios();
 
 /// Runs one scenario at time step `dt` (duration from scenarios() unless `duration` > 0), comparing with

@@ -42,7 +42,7 @@ std::string contactsVtu(const World& world);
 
 /// A ParaView collection: (time, file) frames, written atomically as a whole each time.
 class PvdCollection {
-public:
+ public:
   struct Frame {
     double time = 0.0;
     std::int64_t step = 0;
@@ -59,7 +59,7 @@ public:
   const std::vector<Frame>& frames() const { return frames_; }
   const std::string& path() const { return path_; }
 
-private:
+ private:
   std::string path_;
   std::vector<Frame> frames_;
 };
@@ -68,7 +68,7 @@ private:
 /// including that step and later rows/frames are dropped, so a resumed run's files equal an uninterrupted
 /// run's. Throws Error on I/O problems.
 class OutputWriter {
-public:
+ public:
   OutputWriter(const std::string& dir, const OutputOptions& options, std::int64_t resume_step = -1);
   ~OutputWriter();
   OutputWriter(const OutputWriter&) = delete;
@@ -82,7 +82,7 @@ public:
   std::string energyPath() const;
   std::string trajectoryPath() const;
 
-private:
+ private:
   std::string dir_;
   OutputOptions options_;
   std::FILE* energy_ = nullptr;

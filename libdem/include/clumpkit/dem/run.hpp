@@ -24,14 +24,14 @@ struct RunOptions {
 
 struct RunResult {
   bool failed = false;
-  std::string failure;              ///< names the step, the clump and the likely cause
-  std::int64_t first_step = 0;      ///< 0, or the checkpoint's step when resuming
-  std::int64_t steps_done = 0;      ///< world.stepCount() at the end
+  std::string failure;          ///< names the step, the clump and the likely cause
+  std::int64_t first_step = 0;  ///< 0, or the checkpoint's step when resuming
+  std::int64_t steps_done = 0;  ///< world.stepCount() at the end
   std::int64_t total_steps = 0;
-  double time_step = 0.0;           ///< the step in use
-  double stable_time_step = 0.0;    ///< World::stableTimeStep()
-  double seconds = 0.0;             ///< wall time of the stepping loop
-  std::string checkpoint;           ///< path of the last checkpoint written, if any
+  double time_step = 0.0;         ///< the step in use
+  double stable_time_step = 0.0;  ///< World::stableTimeStep()
+  double seconds = 0.0;           ///< wall time of the stepping loop
+  std::string checkpoint;         ///< path of the last checkpoint written, if any
 };
 
 /// File name of the checkpoint inside the output folder (overwritten atomically at every checkpoint).

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The scene JSON (`clumpkit run SCENE.json`): materials, clump templates, clumps, walls, time step and output.
-// Every key is documented in README.md ("Scene file"). Units: SI. Paths inside a scene are relative to the
-// scene file. Every error throws dem::Error whose message starts with the file and the JSON pointer of the
-// offending field, for example `scene.json: /materials/stone/density: must be a positive number`.
+// The scene JSON (`clumpkit run SCENE.json`): materials, clump templates, clumps, walls, time step and
+// output. Every key is documented in README.md ("Scene file"). Units: SI. Paths inside a scene are relative
+// to the scene file. Every error throws dem::Error whose message starts with the file and the JSON pointer of
+// the offending field, for example `scene.json: /materials/stone/density: must be a positive number`.
 #pragma once
 
 #include "clumpkit/dem/world.hpp"
@@ -15,11 +15,11 @@ namespace clumpkit::dem {
 
 /// The scene's "output" block. Steps are counted from the start of the run (step 0 is the initial state).
 struct OutputOptions {
-  std::int64_t every = 100;            ///< write energy/trajectory/VTU rows every this many steps
-  bool energy = true;                  ///< energy.csv
-  bool trajectory = true;              ///< trajectory.csv
-  bool vtu = false;                    ///< particles/walls/contacts VTU frames plus .pvd collections
-  std::int64_t checkpoint_every = 0;   ///< 0 = no checkpoints
+  std::int64_t every = 100;           ///< write energy/trajectory/VTU rows every this many steps
+  bool energy = true;                 ///< energy.csv
+  bool trajectory = true;             ///< trajectory.csv
+  bool vtu = false;                   ///< particles/walls/contacts VTU frames plus .pvd collections
+  std::int64_t checkpoint_every = 0;  ///< 0 = no checkpoints
 };
 
 /// Failure thresholds the run loop checks (beyond WorldDef::max_overlap_ratio, checked every step).
@@ -32,14 +32,14 @@ struct FailureOptions {
 /// A parsed scene. Materials, shapes and walls are stored in the order the World receives them, so ids
 /// are indices; `clumps[i]` becomes clump id i (the id in trajectory.csv).
 struct Scene {
-  std::string file;                          ///< the scene file as given (used in messages)
-  WorldDef world;                            ///< time_step <= 0 means "auto"
+  std::string file;  ///< the scene file as given (used in messages)
+  WorldDef world;    ///< time_step <= 0 means "auto"
   std::vector<MaterialDef> materials;
-  std::vector<ClumpShapeDef> shapes;         ///< one per template, in the order of the "templates" object
+  std::vector<ClumpShapeDef> shapes;  ///< one per template, in the order of the "templates" object
   std::vector<ClumpDef> clumps;
   std::vector<WallDef> walls;
-  std::int64_t steps = 0;                    ///< > 0 when "steps" was given
-  double duration = 0.0;                     ///< > 0 when "duration" was given (seconds)
+  std::int64_t steps = 0;  ///< > 0 when "steps" was given
+  double duration = 0.0;   ///< > 0 when "duration" was given (seconds)
   OutputOptions output;
   FailureOptions failure;
 

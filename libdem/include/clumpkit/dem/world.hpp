@@ -22,7 +22,7 @@ using Quat = Eigen::Quaterniond;  // note: Eigen's constructor order is (w, x, y
 
 /// Configuration and I/O errors. The message names the offending key, JSON path or file.
 class Error : public std::runtime_error {
-public:
+ public:
   using std::runtime_error::runtime_error;
 };
 
@@ -35,16 +35,16 @@ enum class ContactLaw { Linear, Hertz };
 
 struct MaterialDef {
   std::string name;
-  double density = 2650.0;               ///< kg/m^3
+  double density = 2650.0;  ///< kg/m^3
   ContactLaw contact = ContactLaw::Linear;
-  double normal_stiffness = 1e6;         ///< N/m (linear)
-  double tangential_stiffness = 5e5;     ///< N/m (linear)
-  double youngs_modulus = 1e9;           ///< Pa (hertz)
-  double poisson_ratio = 0.25;           ///< (hertz)
-  double friction = 0.5;                 ///< Coulomb coefficient
-  double restitution = 0.5;              ///< normal coefficient of restitution, sets the dashpot
-  double rolling_friction = 0.0;         ///< EPSD rolling resistance coefficient, 0 = off
-  double local_damping = 0.0;            ///< PFC local (non-viscous) damping, 0 = off
+  double normal_stiffness = 1e6;      ///< N/m (linear)
+  double tangential_stiffness = 5e5;  ///< N/m (linear)
+  double youngs_modulus = 1e9;        ///< Pa (hertz)
+  double poisson_ratio = 0.25;        ///< (hertz)
+  double friction = 0.5;              ///< Coulomb coefficient
+  double restitution = 0.5;           ///< normal coefficient of restitution, sets the dashpot
+  double rolling_friction = 0.0;      ///< EPSD rolling resistance coefficient, 0 = off
+  double local_damping = 0.0;         ///< PFC local (non-viscous) damping, 0 = off
 };
 
 struct SphereDef {
@@ -56,21 +56,21 @@ struct SphereDef {
 /// given (> 0), in which case `mass` and `inertia` are absolute and the material density is not used.
 struct ClumpShapeDef {
   std::string name;
-  std::vector<SphereDef> spheres;              ///< template frame, m
-  double volume = 0.0;                         ///< m^3; <= 0: computed from the union of the spheres
-  Vec3 centroid = Vec3::Zero();                ///< template frame (used when volume > 0 or mass > 0)
-  Mat3 inertia_per_density = Mat3::Zero();     ///< about the centroid, template frame, m^5
-  double mass = 0.0;                           ///< kg, > 0 overrides density * volume
-  Mat3 inertia = Mat3::Zero();                 ///< kg m^2 about the centroid, template frame (with mass)
+  std::vector<SphereDef> spheres;           ///< template frame, m
+  double volume = 0.0;                      ///< m^3; <= 0: computed from the union of the spheres
+  Vec3 centroid = Vec3::Zero();             ///< template frame (used when volume > 0 or mass > 0)
+  Mat3 inertia_per_density = Mat3::Zero();  ///< about the centroid, template frame, m^5
+  double mass = 0.0;                        ///< kg, > 0 overrides density * volume
+  Mat3 inertia = Mat3::Zero();              ///< kg m^2 about the centroid, template frame (with mass)
 };
 
 struct ClumpDef {
   ShapeId shape = 0;
   MaterialId material = 0;
-  Vec3 position = Vec3::Zero();                ///< world position of the centre of mass
-  Quat orientation = Quat::Identity();         ///< rotates the template frame into the world
-  Vec3 velocity = Vec3::Zero();                ///< world frame
-  Vec3 angular_velocity = Vec3::Zero();        ///< world frame
+  Vec3 position = Vec3::Zero();          ///< world position of the centre of mass
+  Quat orientation = Quat::Identity();   ///< rotates the template frame into the world
+  Vec3 velocity = Vec3::Zero();          ///< world frame
+  Vec3 angular_velocity = Vec3::Zero();  ///< world frame
 };
 
 enum class WallType { Plane, Disk, Cylinder };
@@ -79,16 +79,16 @@ enum class WallMotion { Fixed, Velocity, Rotation, Servo };
 struct WallDef {
   WallType type = WallType::Plane;
   MaterialId material = 0;
-  Vec3 point = Vec3::Zero();       ///< plane/disk: a point on it; cylinder: a point on the axis
-  Vec3 normal = Vec3::UnitZ();     ///< plane/disk: side the particles are on; cylinder: the axis
-  double radius = 0.0;             ///< disk radius, or cylinder radius (particles inside)
+  Vec3 point = Vec3::Zero();    ///< plane/disk: a point on it; cylinder: a point on the axis
+  Vec3 normal = Vec3::UnitZ();  ///< plane/disk: side the particles are on; cylinder: the axis
+  double radius = 0.0;          ///< disk radius, or cylinder radius (particles inside)
   WallMotion motion = WallMotion::Fixed;
-  Vec3 velocity = Vec3::Zero();           ///< Velocity: translation, m/s
-  Vec3 angular_velocity = Vec3::Zero();   ///< Rotation: about `point`, rad/s
+  Vec3 velocity = Vec3::Zero();          ///< Velocity: translation, m/s
+  Vec3 angular_velocity = Vec3::Zero();  ///< Rotation: about `point`, rad/s
   // Servo: moves along `normal` to hold a target force (N) or pressure (Pa, force over `servo_area`).
   double servo_target_force = 0.0;
-  double servo_gain = 0.5;                ///< alpha < 1 in PFC's G = alpha A / (k_n N_c dt)
-  double servo_max_speed = 1.0;           ///< m/s cap
+  double servo_gain = 0.5;       ///< alpha < 1 in PFC's G = alpha A / (k_n N_c dt)
+  double servo_max_speed = 1.0;  ///< m/s cap
 };
 
 /// Current state of a wall (pose may be driven by the application between steps).
@@ -123,10 +123,10 @@ struct StepStats {
 
 /// Wall-clock seconds spent in each stage of step(), summed since the world was made.
 struct StageTimes {
-  double integrate = 0.0;     ///< kicks, drift, member-sphere refresh
-  double broad_phase = 0.0;   ///< neighbour-list rebuilds
-  double contacts = 0.0;      ///< narrow phase and contact laws
-  double reduce = 0.0;        ///< per-clump force sums, gravity, local damping, walls
+  double integrate = 0.0;    ///< kicks, drift, member-sphere refresh
+  double broad_phase = 0.0;  ///< neighbour-list rebuilds
+  double contacts = 0.0;     ///< narrow phase and contact laws
+  double reduce = 0.0;       ///< per-clump force sums, gravity, local damping, walls
 };
 
 struct EnergyReport {
@@ -138,7 +138,7 @@ struct EnergyReport {
 };
 
 struct ContactInfo {
-  ClumpId a = -1, b = -1;   ///< b = -1 - wall index for sphere-wall contacts
+  ClumpId a = -1, b = -1;            ///< b = -1 - wall index for sphere-wall contacts
   int sphere_a = -1, sphere_b = -1;  ///< global member-sphere indices (sphere_b = -1 for walls)
   Vec3 point = Vec3::Zero();
   Vec3 force = Vec3::Zero();  ///< force on a
@@ -146,7 +146,7 @@ struct ContactInfo {
 };
 
 class World {
-public:
+ public:
   explicit World(const WorldDef& def = {});
   ~World();
   World(World&&) noexcept;
@@ -172,12 +172,12 @@ public:
   int numWalls() const;
   Vec3 position(ClumpId id) const;
   Quat orientation(ClumpId id) const;
-  Vec3 velocity(ClumpId id) const;           ///< synchronised to time()
-  Vec3 angularVelocity(ClumpId id) const;    ///< world frame, synchronised to time()
-  Vec3 angularMomentum(ClumpId id) const;    ///< world frame, about the clump's centre of mass
+  Vec3 velocity(ClumpId id) const;         ///< synchronised to time()
+  Vec3 angularVelocity(ClumpId id) const;  ///< world frame, synchronised to time()
+  Vec3 angularMomentum(ClumpId id) const;  ///< world frame, about the clump's centre of mass
   double mass(ClumpId id) const;
   Vec3 principalMoments(ClumpId id) const;
-  Vec3 force(ClumpId id) const;              ///< total contact + gravity force at the last step
+  Vec3 force(ClumpId id) const;  ///< total contact + gravity force at the last step
   /// World position and radius of member sphere `s` (0 <= s < numSpheres()) and the clump that owns it.
   Vec3 spherePosition(int s) const;
   double sphereRadius(int s) const;
@@ -216,7 +216,7 @@ public:
   /// Opaque state, defined inside the library.
   struct Impl;
 
-private:
+ private:
   std::unique_ptr<Impl> impl_;
 };
 

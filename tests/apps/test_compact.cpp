@@ -1,0 +1,130 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// clumpkit compact: bad mixtures exit 2 naming the field; a small gyratory run keeps the gradation's class
+// masses, compacts monotonically and reports air voids consistent with its height and volumes.
+#include "support.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+namespace {
+
+using clumpkit::test::runClumpkit;
+using clumpkit::test::scratchDir;
+using nlohmann::json;
+
+json smallMixture() {
+  return json::parse(R"({
+    "gradation": {"sieves_mm": [9.5, 6.3, 4.75], "passing_percent": [100, 50, 0]},
+    "shapes": "spheres",
+    "cutoff_mm": 4.75,
+    "mould": {"diameter_mm": 30},
+    "specimen": {"mass_g": 12},
+    "stone": {"density": 2650, "normal_stiffness": 2e5, "tangential_stiffness": 1e5, "friction": 0.5,
+              "restitution": 0.3, "local_damping": 0.3},
+    "procedure": {"type": "gyratory", "gyrations": 6, "pressure_kpa": 600, "period_s": 0.02,
+                  "n_ini": 2, "n_des": 6, "n_max": 6},
+    "volumetrics": {"gmm": 2.45},
+    "settle": {"kinetic_energy_per_stone": 1e-7, "max_s": 0.15},
+    "output": {"vtu": false},
+    "seed": 3
+  })");
+}
+
+std::string writeMixture(const std::filesystem::path& dir, const json& mixture) {
+  const auto path = dir / "mixture.json";
+  std::ofstream(path) << mixture.dump(2);
+  return path.string();
+}
+
+std::vector<std::vector<double>> readCsv(const std::filesystem::path& path, std::string* header) {
+  std::ifstream in(path);
+  std::getline(in, *header);
+  std::vector<std::vector<double>> rows;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<double> row;
+    std::stringstream cells(line);
+    for (std::string cell; std::getline(cells, cell, ',');) row.push_back(std::stod(cell));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+struct BadCase {
+  const char* name;
+  const char* pointer;  // JSON pointer the message must name
+  void (*edit)(json&);
+};
+
+TEST(Compact, BadMixturesExitTwoAndNameTheField) {
+  const BadCase cases[] = {
+      {"unknown preset", "/gradation/preset", [](json& m) { m["gradation"] = {{"preset", "ac-99"}}; }},
+      {"not monotone", "/gradation/passing_percent/2",
+       [](json& m) { m["gradation"]["passing_percent"] = {100, 40, 60}; }},
+      {"percent above 100", "/gradation/passing_percent/1",
+       [](json& m) { m["gradation"]["passing_percent"] = {100, 140, 0}; }},
+      {"mould too small", "/mould/diameter_mm", [](json& m) { m["mould"]["diameter_mm"] = 12; }},
+      {"unknown key", "/stone/densty", [](json& m) { m["stone"]["densty"] = 2650; }},
+      {"empty library", "/shapes", [](json& m) { m["shapes"] = "empty_library"; }},
+  };
+  for (const auto& c : cases) {
+    const auto dir = scratchDir(std::string("compact_bad_") + std::to_string(&c - cases));
+    std::filesystem::create_directories(dir / "empty_library");
+    json mixture = smallMixture();
+    c.edit(mixture);
+    const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
+    EXPECT_EQ(result.exit_code, 2) << c.name << ": " << result.output;
+    EXPECT_NE(result.output.find(c.pointer), std::string::npos) << c.name << ": " << result.output;
+    EXPECT_FALSE(std::filesystem::exists(dir / "out" / "summary.json")) << c.name;
+  }
+}
+
+TEST(Compact, SmallGyratoryRunIsConsistent) {
+  const auto dir = scratchDir("compact_small");
+  const json mixture = smallMixture();
+  const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+
+  std::ifstream summary_file(dir / "out" / "summary.json");
+  const json summary = json::parse(summary_file);
+  // Class masses match the gradation (50 % of the stone mass in each of the two classes) within 1 %.
+  ASSERT_EQ(summary["size_classes"].size(), 2u);
+  for (const auto& c : summary["size_classes"])
+    EXPECT_NEAR(c["mass_g"].get<double>() / (0.5 * 12.0), 1.0, 0.01) << c.dump();
+
+  std::string header;
+  const auto rows = readCsv(dir / "out" / "compaction.csv", &header);
+  EXPECT_EQ(header,
+            "gyration,time,height,solid_fraction,gmm_percent,air_voids,coordination_number,mean_contact_force");
+  ASSERT_EQ(rows.size(), 7u);  // gyration 0 (pressure applied) and 6 gyrations
+  const double stone = summary["stone_volume_mm3"].get<double>();
+  const double mastic = summary["mastic_volume_mm3"].get<double>();
+  const double area = M_PI * 15.0 * 15.0;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const double height = rows[i][2];
+    // Height never grows once the pressure is on.
+    if (i > 0) EXPECT_LE(height, rows[i - 1][2] * (1.0 + 1e-4)) << "gyration " << i;
+    // Air voids, solid fraction and %Gmm follow from the height and the volumes.
+    EXPECT_NEAR(rows[i][5], 1.0 - (stone + mastic) / (area * height), 1e-6);
+    EXPECT_NEAR(rows[i][3], stone / (area * height), 1e-6);
+    EXPECT_NEAR(rows[i][4], 100.0 * (1.0 - rows[i][5]), 1e-6);
+    EXPECT_GT(rows[i][6], 0.0);  // stones touch
+  }
+  EXPECT_LT(rows.back()[2], rows.front()[2]);
+  EXPECT_NEAR(summary["final_height_mm"].get<double>(), rows.back()[2], 1e-9);
+  // The final spheres lie inside the mould, above the bottom platen and below the top one.
+  std::string sphere_header;
+  const auto spheres = readCsv(dir / "out" / "spheres_final.csv", &sphere_header);
+  EXPECT_EQ(sphere_header, "clump,x,y,z,r");
+  EXPECT_EQ(static_cast<int>(spheres.size()), summary["spheres"].get<int>());
+  for (const auto& s : spheres) {
+    EXPECT_LT(std::hypot(s[1], s[2]) + s[4], 15.0 * 1.02);
+    EXPECT_GT(s[3] + 0.1 * s[4], s[4]);
+    EXPECT_LT(s[3] + s[4], rows.back()[2] * 1.02);
+  }
+}
+
+}  // namespace

@@ -1,0 +1,192 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Walls: plane, disk and cylinder geometry, prescribed velocity and rotation, servo control to a target
+// force, wall force and work book-keeping, and poses driven by the application between steps.
+#include <gtest/gtest.h>
+
+#include <clumpkit/dem/world.hpp>
+
+#include <cmath>
+
+namespace dem = clumpkit::dem;
+using dem::Vec3;
+
+namespace {
+
+constexpr double kR = 0.01;
+
+struct Rig {
+  dem::World world;
+  dem::MaterialId mat;
+  dem::ShapeId ball;
+  Rig(Vec3 g, double dt, double restitution = 1.0, double friction = 0.0)
+      : world([&] {
+          dem::WorldDef d;
+          d.gravity = g;
+          d.time_step = dt;
+          return d;
+        }()) {
+    dem::MaterialDef m;
+    m.normal_stiffness = 1e5;
+    m.tangential_stiffness = 4e4;
+    m.restitution = restitution;
+    m.friction = friction;
+    mat = world.addMaterial(m);
+    dem::ClumpShapeDef s;
+    s.spheres.push_back({Vec3::Zero(), kR});
+    ball = world.addShape(s);
+  }
+  dem::ClumpId add(Vec3 x, Vec3 v = Vec3::Zero()) {
+    dem::ClumpDef c;
+    c.shape = ball;
+    c.material = mat;
+    c.position = x;
+    c.velocity = v;
+    return world.addClump(c);
+  }
+  dem::WallId wall(dem::WallDef w) {
+    w.material = mat;
+    return world.addWall(w);
+  }
+  void run(int n) {
+    for (int i = 0; i < n; ++i) world.step();
+  }
+};
+
+}  // namespace
+
+TEST(Walls, RestingSphereLoadsThePlaneWithItsWeight) {
+  Rig rig(Vec3(0, 0, -9.81), 1e-5, 0.3);
+  dem::WallDef floor;
+  rig.wall(floor);
+  const double m = 2650 * 4.0 / 3.0 * 3.14159265358979323846 * kR * kR * kR;
+  rig.add(Vec3(0, 0, kR - m * 9.81 / 1e5));
+  rig.run(20000);
+  EXPECT_NEAR(rig.world.wall(0).force.z(), -m * 9.81, 1e-6 * m * 9.81);
+  EXPECT_NEAR(rig.world.position(0).z(), kR - m * 9.81 / 1e5, 1e-9);
+}
+
+TEST(Walls, DiskFaceRimAndMiss) {
+  Rig rig(Vec3::Zero(), 2e-6);
+  dem::WallDef disk;
+  disk.type = dem::WallType::Disk;
+  disk.point = Vec3(0, 0, 0);
+  disk.normal = Vec3::UnitZ();
+  disk.radius = 0.05;
+  rig.wall(disk);
+  rig.add(Vec3(0.0, 0, 0.011), Vec3(0, 0, -1));  // face: bounces straight up
+  rig.add(Vec3(0.2, 0, 0.011), Vec3(0, 0, -1));  // outside the rim: passes
+  rig.add(Vec3(0.05 + 0.011 / std::sqrt(2.0), 0, 0.011 / std::sqrt(2.0)),
+          Vec3(-1, 0, -1) / std::sqrt(2.0));  // rim
+  rig.run(3000);
+  EXPECT_NEAR(rig.world.velocity(0).z(), 1.0, 5e-3);
+  EXPECT_NEAR(rig.world.velocity(1).z(), -1.0, 1e-12);
+  const Vec3 v2 = rig.world.velocity(2);
+  EXPECT_NEAR(v2.x(), 1 / std::sqrt(2.0), 5e-3);  // reflected along the rim normal
+  EXPECT_NEAR(v2.z(), 1 / std::sqrt(2.0), 5e-3);
+}
+
+TEST(Walls, CylinderHoldsParticlesInside) {
+  Rig rig(Vec3::Zero(), 2e-6);
+  dem::WallDef cyl;
+  cyl.type = dem::WallType::Cylinder;
+  cyl.point = Vec3(0, 0, 0);
+  cyl.normal = Vec3(0, 0, 1);
+  cyl.radius = 0.05;
+  rig.wall(cyl);
+  rig.add(Vec3(0.03, 0, 0), Vec3(1, 0, 0.3));
+  rig.add(Vec3(0, 0, 0.5), Vec3(0, 0, 1));  // along the axis: never touches
+  double worst = 0.0;
+  for (int i = 0; i < 40000; ++i) {
+    rig.world.step();
+    const Vec3 x = rig.world.position(0);
+    worst = std::max(worst, std::hypot(x.x(), x.y()));
+  }
+  EXPECT_LT(worst, 0.05);
+  EXPECT_GT(worst, 0.05 - kR - 1e-3);                                // it did reach the wall
+  EXPECT_NEAR(rig.world.velocity(0).norm(), std::sqrt(1.09), 5e-3);  // elastic
+  EXPECT_NEAR(rig.world.velocity(0).z(), 0.3, 1e-12);                // frictionless: axial motion untouched
+  EXPECT_EQ(rig.world.velocity(1), Vec3(0, 0, 1));
+}
+
+TEST(Walls, MovingPlaneThrowsSphereAtTwiceItsSpeedAndDoesTheWork) {
+  Rig rig(Vec3::Zero(), 2e-6);
+  dem::WallDef piston;
+  piston.point = Vec3(0, 0, -0.001);
+  piston.motion = dem::WallMotion::Velocity;
+  piston.velocity = Vec3(0, 0, 0.5);
+  rig.wall(piston);
+  rig.add(Vec3(0, 0, kR + 1e-4));
+  rig.run(4000);
+  EXPECT_NEAR(rig.world.velocity(0).z(), 1.0, 5e-3);
+  const double m = rig.world.mass(0);
+  EXPECT_NEAR(rig.world.energy().wall_work, 0.5 * m * rig.world.velocity(0).squaredNorm(), 1e-2 * 0.5 * m);
+  EXPECT_NEAR(rig.world.wall(0).point.z(), -0.001 + 0.5 * rig.world.time(), 1e-12);
+}
+
+TEST(Walls, RotatingWallTurnsItsNormalAndDragsBySurfaceVelocity) {
+  Rig rig(Vec3(0, 0, -9.81), 5e-6, 0.5, 0.5);
+  dem::WallDef table;  // spins about its own normal through the origin
+  table.motion = dem::WallMotion::Rotation;
+  table.angular_velocity = Vec3(0, 0, 2.0);
+  rig.wall(table);
+  rig.add(Vec3(0.1, 0, kR - 1e-6));
+  rig.run(20000);
+  EXPECT_GT(rig.world.velocity(0).y(), 0.0);  // dragged along omega x r
+  EXPECT_GT(rig.world.energy().wall_work, 0.0);
+  EXPECT_LT((rig.world.wall(0).normal - Vec3::UnitZ()).norm(), 1e-12);  // spin about the normal
+
+  Rig tilt(Vec3::Zero(), 1e-3);
+  dem::WallDef plane;
+  plane.motion = dem::WallMotion::Rotation;
+  plane.angular_velocity = Vec3(0.5, 0, 0);
+  tilt.wall(plane);
+  tilt.add(Vec3(0, 0, 1));
+  tilt.run(1000);
+  const double angle = 0.5 * tilt.world.time();
+  EXPECT_LT((tilt.world.wall(0).normal - Vec3(0, -std::sin(angle), std::cos(angle))).norm(), 1e-12);
+}
+
+TEST(Walls, ServoLidHoldsTargetForce) {
+  // A sphere between a fixed floor and a servo lid: the lid comes down and settles where the contact
+  // force is the target.
+  Rig rig(Vec3::Zero(), 5e-6, 0.3);
+  dem::WallDef floor, lid;
+  rig.wall(floor);
+  lid.point = Vec3(0, 0, 2 * kR + 2e-3);
+  lid.normal = -Vec3::UnitZ();
+  lid.motion = dem::WallMotion::Servo;
+  lid.servo_target_force = 5.0;
+  lid.servo_gain = 0.3;
+  lid.servo_max_speed = 0.05;
+  rig.wall(lid);
+  rig.add(Vec3(0, 0, kR));
+  rig.run(40000);
+  EXPECT_NEAR(rig.world.wall(1).force.z(), 5.0, 0.05);
+  EXPECT_NEAR(-rig.world.wall(0).force.z(), 5.0, 0.05);
+  // Overlaps: 5 N / 1e5 N/m at each wall.
+  EXPECT_NEAR(rig.world.wall(1).point.z(), 2 * kR - 2 * 5e-5, 2e-6);
+}
+
+TEST(Walls, ApplicationDrivenPoseIsFollowed) {
+  // The application lowers a fixed lid by hand between steps (as the gyratory mould will): contacts are
+  // found although the wall itself has no motion type.
+  Rig rig(Vec3::Zero(), 5e-6, 0.3);
+  dem::WallDef floor, lid;
+  rig.wall(floor);
+  lid.point = Vec3(0, 0, 2 * kR + 1e-3);
+  lid.normal = -Vec3::UnitZ();
+  rig.wall(lid);
+  rig.add(Vec3(0, 0, kR));
+  for (int i = 0; i < 2000; ++i) {
+    dem::WallState& w = rig.world.wall(1);
+    w.point.z() -= 1.05e-3 / 2000;  // ends 5e-5 below touching
+    w.velocity = Vec3(0, 0, -1.05e-3 / 2000 / 5e-6);
+    rig.world.step();
+  }
+  for (int i = 0; i < 20000; ++i) {
+    rig.world.wall(1).velocity.setZero();
+    rig.world.step();
+  }
+  // Sphere squeezed: 5e-5 total overlap shared by the two walls.
+  EXPECT_NEAR(rig.world.wall(1).force.z(), 1e5 * 2.5e-5, 0.05);
+}
