@@ -321,7 +321,7 @@ void failIfBad(const dem::StepStats& stats, const char* stage) {
 
 std::string csvNumber(double v) {
   char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.10g", v);
+  std::snprintf(buffer, sizeof buffer, "%.17g", v);
   return buffer;
 }
 

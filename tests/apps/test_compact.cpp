@@ -23,7 +23,7 @@ json smallMixture() {
     "cutoff_mm": 4.75,
     "mould": {"diameter_mm": 30},
     "specimen": {"mass_g": 12},
-    "stone": {"density": 2650, "normal_stiffness": 2e5, "tangential_stiffness": 1e5, "friction": 0.5,
+    "stone": {"density": 2650, "normal_stiffness": 2e6, "tangential_stiffness": 1e6, "friction": 0.5,
               "restitution": 0.3, "local_damping": 0.3},
     "procedure": {"type": "gyratory", "gyrations": 6, "pressure_kpa": 600, "period_s": 0.02,
                   "n_ini": 2, "n_des": 6, "n_max": 6},
@@ -106,7 +106,9 @@ TEST(Compact, SmallGyratoryRunIsConsistent) {
   for (size_t i = 0; i < rows.size(); ++i) {
     const double height = rows[i][2];
     // Height never grows once the pressure is on.
-    if (i > 0) EXPECT_LE(height, rows[i - 1][2] * (1.0 + 1e-4)) << "gyration " << i;
+    if (i > 0) {
+      EXPECT_LE(height, rows[i - 1][2] * (1.0 + 1e-4)) << "gyration " << i;
+    }
     // Air voids, solid fraction and %Gmm follow from the height and the volumes.
     EXPECT_NEAR(rows[i][5], 1.0 - (stone + mastic) / (area * height), 1e-6);
     EXPECT_NEAR(rows[i][3], stone / (area * height), 1e-6);

@@ -184,8 +184,9 @@ TEST(RunCommand, ResumeFromCheckpointEqualsTheUninterruptedRunByteForByte) {
 
 TEST(RunCommand, KilledRunStaysViewableAndResumesToTheSameResult) {
   const fs::path dir = scratchDir("run_killed");
-  const std::int64_t total = 40000;
-  const fs::path scene = writeScene(dir, dropScene(total, 500, 2000));
+  // Long enough that the kill always lands mid-run, even on a fast machine.
+  const std::int64_t total = 600000;
+  const fs::path scene = writeScene(dir, dropScene(total, 5000, 5000));
   // Kill -9 soon after the first checkpoint appears.
   const fs::path out = dir / "killed";
   const std::string command = "\"" + std::string(CLUMPKIT_EXE) + "\" run " + quoted(scene) + " -o " +

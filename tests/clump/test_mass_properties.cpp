@@ -115,7 +115,9 @@ TEST(MassProperties, RefinedSphereConvergesToBall) {
     const auto mp = computeMassProperties(icosphere(level, r));
     const double error = std::abs(mp.volume / V - 1.0);
     EXPECT_NEAR(mp.inertia(0, 0) / I, 1.0, 3.0 * error);
-    if (level > 2) EXPECT_NEAR(previous / error, 4.0, 0.3);
+    if (level > 2) {
+      EXPECT_NEAR(previous / error, 4.0, 0.3);
+    }
     previous = error;
   }
   EXPECT_LT(previous, 2e-3);

@@ -170,7 +170,9 @@ TEST(AccuracySuite, ConstantTorqueSpinUpFollowsTheExactRate) {
     EXPECT_LT(row.angular_momentum_error, 1e-12) << dt;
     EXPECT_LT(row.omega_error, 1e-12) << dt;
     EXPECT_LT(row.orientation_error, 10.0 * dt * dt) << dt;
-    if (previous > 1e-12) EXPECT_LT(row.orientation_error, 0.3 * previous) << dt;
+    if (previous > 1e-12) {
+      EXPECT_LT(row.orientation_error, 0.3 * previous) << dt;
+    }
     previous = row.orientation_error;
   }
   EXPECT_NEAR(acc::spinUpAngle(0.5, 0.3, 3.0, 2.0), 1.2, 1e-15);
