@@ -11,7 +11,7 @@ namespace clumpkit::app {
 
 /// Bad input from the user (arguments, files): reported with exit code 2.
 class InputError : public std::runtime_error {
-public:
+ public:
   using std::runtime_error::runtime_error;
 };
 
@@ -30,12 +30,15 @@ struct Command {
 };
 
 inline const Command kCommands[] = {
-    {"make-stones", "Generate seeded synthetic stone meshes (STL, OBJ, PLY) of known volume", setupMakeStones},
+    {"make-stones", "Generate seeded synthetic stone meshes (STL, OBJ, PLY) of known volume",
+     setupMakeStones},
     {"mesh2clump", "Convert a mesh (or a folder of meshes) into a clump template, with measured fidelity",
      setupMesh2Clump},
     {"run", "Run a DEM scene (JSON) and write energy, trajectories and VTU frames", setupRun},
-    {"accuracy", "Run the integrator accuracy suite and write CSV and SVG of error against cost", setupAccuracy},
-    {"compact", "Build a specimen from a gradation and compact it (Superpave gyratory or static)", setupCompact},
+    {"accuracy", "Run the integrator accuracy suite and write CSV and SVG of error against cost",
+     setupAccuracy},
+    {"compact", "Build a specimen from a gradation and compact it (Superpave gyratory or static)",
+     setupCompact},
 };
 
 /// A command that finished with a specific exit code and message (for example 3: a run stopped by a

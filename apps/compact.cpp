@@ -18,13 +18,16 @@ void setupCompact(CLI::App& sub) {
   };
   auto args = std::make_shared<Args>();
   sub.description(
-      "Build a specimen of clumps from a gradation and a shape library, settle it in the mould, and compact it\n"
+      "Build a specimen of clumps from a gradation and a shape library, settle it in the mould, and compact "
+      "it\n"
       "(Superpave gyratory or static). Writes compaction.csv, summary.json, air_void_profile.csv,\n"
       "spheres_final.csv, height.svg, air_voids.svg and VTU/PVD frames into OUTDIR.\n"
       "Exit codes: 0 done, 2 bad mixture file, 1 the simulation failed.");
   sub.add_option("mixture", args->mixture, "Mixture JSON (keys: README.md, \"Mixture file\")")->required();
   sub.add_option("-o,--output", args->output, "Output folder")->capture_default_str();
-  sub.add_option("--threads", args->threads, "Threads for the dynamics")->check(CLI::Range(1, 256))->capture_default_str();
+  sub.add_option("--threads", args->threads, "Threads for the dynamics")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   sub.add_option("--resume", args->resume, "Checkpoint to continue from");
   sub.callback([args] {
     if (!std::filesystem::exists(args->mixture)) throw InputError(args->mixture + ": no such mixture file");
@@ -34,8 +37,8 @@ void setupCompact(CLI::App& sub) {
     options.output_dir = args->output;
     options.threads = args->threads;
     const auto rows = runCompaction(config, options);
-    std::printf("compact: %zu rows; final height %.2f mm, air voids %.2f %%\n", rows.size(), rows.back().height_mm,
-                100.0 * rows.back().air_voids);
+    std::printf("compact: %zu rows; final height %.2f mm, air voids %.2f %%\n", rows.size(),
+                rows.back().height_mm, 100.0 * rows.back().air_voids);
     std::printf("compact: results in %s (compaction.csv, summary.json, height.svg, air_voids.svg, frames/)\n",
                 args->output.c_str());
   });

@@ -19,7 +19,7 @@ struct CompactionRow {
 /// Volumes of a specimen that do not change during compaction.
 struct SpecimenVolumes {
   double stone_mass_g = 0.0, stone_volume_mm3 = 0.0;
-  double mastic_volume_mm3 = 0.0;  ///< fines below the cut-off plus binder (or from Gmm)
+  double mastic_volume_mm3 = 0.0;    ///< fines below the cut-off plus binder (or from Gmm)
   double voidless_volume_mm3 = 0.0;  ///< stone + mastic: the volume at 100 % Gmm
   double mix_mass_g = 0.0;
 };
@@ -28,8 +28,8 @@ struct SpecimenVolumes {
 SpecimenVolumes specimenVolumes(const MixtureConfig& config, double stone_mass_g, double stone_volume_mm3);
 
 /// Air voids (fraction) and %Gmm for a specimen of height `height_mm` in the mould.
-void volumetricsAt(const SpecimenVolumes& volumes, double mould_diameter_mm, double height_mm, double* gmm_percent,
-                   double* air_voids);
+void volumetricsAt(const SpecimenVolumes& volumes, double mould_diameter_mm, double height_mm,
+                   double* gmm_percent, double* air_voids);
 
 struct CompactionOptions {
   std::string output_dir = "compaction";

@@ -14,7 +14,7 @@
 namespace clumpkit::app {
 
 class JsonReader {
-public:
+ public:
   JsonReader(const nlohmann::json& value, std::string file, std::string pointer = "")
       : value_(value), file_(std::move(file)), pointer_(std::move(pointer)) {}
 
@@ -79,7 +79,7 @@ public:
     throw InputError(file_ + ": " + pointer_ + (key.empty() ? "" : "/" + key) + ": " + problem);
   }
 
-private:
+ private:
   const nlohmann::json& value_;
   std::string file_, pointer_;
   mutable std::set<std::string> used_;

@@ -40,7 +40,8 @@ Gradation gradationPreset(const std::string& name, const std::string& field) {
     return {{16.0, 13.2, 9.5, 4.75, 2.36, 1.18, 0.6, 0.3, 0.15, 0.075},
             {100.0, 95.0, 62.5, 27.0, 20.5, 19.0, 16.0, 13.0, 12.0, 10.0}};
   }
-  throw InputError(field + ": unknown gradation preset '" + name + "' (known: superpave-12.5, ac-13, sma-13)");
+  throw InputError(field + ": unknown gradation preset '" + name +
+                   "' (known: superpave-12.5, ac-13, sma-13)");
 }
 
 void validateGradation(const Gradation& g, const std::string& field) {
@@ -49,13 +50,16 @@ void validateGradation(const Gradation& g, const std::string& field) {
     throw InputError(field + ": sieves_mm and passing_percent must have the same length");
   for (size_t i = 0; i < g.sieves_mm.size(); ++i) {
     const double d = g.sieves_mm[i], p = g.passing_percent[i];
-    if (!(d > 0.0) || !std::isfinite(d)) throw InputError(describe(field + "/sieves_mm", i) + ": must be a positive size in mm");
+    if (!(d > 0.0) || !std::isfinite(d))
+      throw InputError(describe(field + "/sieves_mm", i) + ": must be a positive size in mm");
     if (i > 0 && !(d < g.sieves_mm[i - 1]))
       throw InputError(describe(field + "/sieves_mm", i) + ": sieve sizes must decrease strictly");
-    if (!(p >= 0.0 && p <= 100.0)) throw InputError(describe(field + "/passing_percent", i) + ": must be within 0-100");
+    if (!(p >= 0.0 && p <= 100.0))
+      throw InputError(describe(field + "/passing_percent", i) + ": must be within 0-100");
     if (i > 0 && p > g.passing_percent[i - 1])
-      throw InputError(describe(field + "/passing_percent", i) +
-                       ": gradation is not monotone (percent passing must not grow as the sieve gets smaller)");
+      throw InputError(
+          describe(field + "/passing_percent", i) +
+          ": gradation is not monotone (percent passing must not grow as the sieve gets smaller)");
   }
   if (g.passing_percent.front() != 100.0)
     throw InputError(field + "/passing_percent/0: the largest sieve must pass 100 %");
@@ -92,8 +96,9 @@ std::vector<SizeClass> sizeClasses(const Gradation& g, double cutoff_mm) {
   return classes;
 }
 
-std::vector<StoneSpec> sampleStones(const std::vector<SizeClass>& classes, const std::vector<LibraryShape>& library,
-                                    double total_mass_g, double density_kg_m3, std::uint64_t seed) {
+std::vector<StoneSpec> sampleStones(const std::vector<SizeClass>& classes,
+                                    const std::vector<LibraryShape>& library, double total_mass_g,
+                                    double density_kg_m3, std::uint64_t seed) {
   if (library.empty()) throw InputError("/shapes: the shape library is empty");
   std::mt19937_64 rng(seed);
   std::uniform_int_distribution<int> pick_shape(0, static_cast<int>(library.size()) - 1);
@@ -111,8 +116,10 @@ std::vector<StoneSpec> sampleStones(const std::vector<SizeClass>& classes, const
       s.size_class = static_cast<int>(c);
       s.shape = pick_shape(rng);
       s.size_mm = pick_size(rng);
-      s.mass_g = library[static_cast<size_t>(s.shape)].volume_per_size3 * std::pow(s.size_mm, 3) * grams_per_mm3;
-      if (mass + s.mass_g > target && (mass + s.mass_g - target) > (target - mass) && stones.size() > first) break;
+      s.mass_g =
+          library[static_cast<size_t>(s.shape)].volume_per_size3 * std::pow(s.size_mm, 3) * grams_per_mm3;
+      if (mass + s.mass_g > target && (mass + s.mass_g - target) > (target - mass) && stones.size() > first)
+        break;
       mass += s.mass_g;
       stones.push_back(s);
     }
@@ -127,7 +134,8 @@ std::vector<StoneSpec> sampleStones(const std::vector<SizeClass>& classes, const
       for (size_t i = first; i < stones.size(); ++i) {
         StoneSpec& s = stones[i];
         s.size_mm = std::clamp(s.size_mm * factor, sc.lower_mm, sc.upper_mm);
-        s.mass_g = library[static_cast<size_t>(s.shape)].volume_per_size3 * std::pow(s.size_mm, 3) * grams_per_mm3;
+        s.mass_g =
+            library[static_cast<size_t>(s.shape)].volume_per_size3 * std::pow(s.size_mm, 3) * grams_per_mm3;
       }
     }
   }

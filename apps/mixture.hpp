@@ -43,15 +43,16 @@ struct LibraryShape {
 
 struct StoneSpec {
   int size_class = 0;
-  int shape = 0;          ///< index into the library
-  double size_mm = 0.0;   ///< intermediate extent after scaling
+  int shape = 0;         ///< index into the library
+  double size_mm = 0.0;  ///< intermediate extent after scaling
   double mass_g = 0.0;
 };
 
 /// Samples stones per class (random shape, size uniform in the class) until each class's mass matches
 /// its share of `total_mass_g`, then rescales the class's sizes (staying inside the class) so the class
 /// mass is exact to round-off. Deterministic for a seed.
-std::vector<StoneSpec> sampleStones(const std::vector<SizeClass>& classes, const std::vector<LibraryShape>& library,
-                                    double total_mass_g, double density_kg_m3, std::uint64_t seed);
+std::vector<StoneSpec> sampleStones(const std::vector<SizeClass>& classes,
+                                    const std::vector<LibraryShape>& library, double total_mass_g,
+                                    double density_kg_m3, std::uint64_t seed);
 
 }  // namespace clumpkit::app

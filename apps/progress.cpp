@@ -38,15 +38,16 @@ void Progress::update(std::int64_t done, const std::string& extra) {
   const auto now = std::chrono::steady_clock::now();
   // On a terminal the line is redrawn often; in a log file a line every few seconds is enough.
   const double min_interval = is_terminal_ ? 0.25 : 5.0;
-  if (done < total_ && printed_ && std::chrono::duration<double>(now - last_print_).count() < min_interval) return;
+  if (done < total_ && printed_ && std::chrono::duration<double>(now - last_print_).count() < min_interval)
+    return;
   last_print_ = now;
   printed_ = true;
   const double elapsed = elapsedSeconds();
   const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
   const double left = rate > 0 ? static_cast<double>(total_ - done) / rate : -1.0;
   std::fprintf(stderr, "%s[%s] %lld/%lld %s  %.3g %s/s  left %s  %s%s", is_terminal_ ? "\r\033[K" : "",
-               stage_.c_str(), static_cast<long long>(done), static_cast<long long>(total_), unit_.c_str(), rate,
-               unit_.c_str(), formatDuration(left).c_str(), extra.c_str(), is_terminal_ ? "" : "\n");
+               stage_.c_str(), static_cast<long long>(done), static_cast<long long>(total_), unit_.c_str(),
+               rate, unit_.c_str(), formatDuration(left).c_str(), extra.c_str(), is_terminal_ ? "" : "\n");
   std::fflush(stderr);
 }
 

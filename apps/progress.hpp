@@ -9,7 +9,7 @@
 namespace clumpkit::app {
 
 class Progress {
-public:
+ public:
   /// `unit` names what is counted ("stones", "steps", "gyrations").
   Progress(std::string stage, std::int64_t total, std::string unit);
   /// Prints at most a few times a second (and always when done == total); `extra` is appended.
@@ -18,7 +18,7 @@ public:
   void finish(const std::string& extra = "");
   double elapsedSeconds() const;
 
-private:
+ private:
   std::string stage_, unit_;
   std::int64_t total_;
   std::chrono::steady_clock::time_point start_, last_print_;

@@ -10,6 +10,9 @@ install(TARGETS clumpkit_dem clumpkit_clump
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY libdem/include/ libclump/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS clumpkit RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The sample stones are `clumpkit compact`'s default shape library (found next to the program as
+# ../share/clumpkit/stones); the scenes and mixtures are examples.
+install(DIRECTORY data/stones data/scenes data/mixtures DESTINATION ${CMAKE_INSTALL_DATADIR}/clumpkit)
 
 set(_cfgdir ${CMAKE_INSTALL_LIBDIR}/cmake/clumpkit)
 install(EXPORT clumpkitTargets NAMESPACE clumpkit:: DESTINATION ${_cfgdir})

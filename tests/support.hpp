@@ -7,13 +7,17 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 
 namespace clumpkit::test {
 
 inline std::filesystem::path sourceDir() { return CLUMPKIT_SOURCE_DIR; }
-inline std::filesystem::path sharedMeshes() { return std::filesystem::path(CLUMPKIT_SHARED_DIR) / "data/meshes"; }
+inline std::filesystem::path sharedMeshes() {
+  return std::filesystem::path(CLUMPKIT_SHARED_DIR) / "data/meshes";
+}
 
 /// A fresh, empty scratch folder under the build tree for one test.
 inline std::filesystem::path scratchDir(const std::string& name) {
@@ -21,6 +25,18 @@ inline std::filesystem::path scratchDir(const std::string& name) {
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
+}
+
+/// The whole file as bytes (empty when it cannot be read).
+inline std::string readFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+inline void writeFile(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
 }
 
 struct CommandResult {
@@ -45,9 +61,9 @@ inline CommandResult runClumpkit(const std::string& args) {
 }  // namespace clumpkit::test
 
 /// Skips the current test with a clear message when ../shared (the real stone scans) is absent.
-#define CLUMPKIT_REQUIRE_SHARED_MESH(file)                                                          \
-  do {                                                                                              \
-    if (!std::filesystem::exists(clumpkit::test::sharedMeshes() / (file)))                          \
+#define CLUMPKIT_REQUIRE_SHARED_MESH(file)                                                            \
+  do {                                                                                                \
+    if (!std::filesystem::exists(clumpkit::test::sharedMeshes() / (file)))                            \
       GTEST_SKIP() << "../shared/data/meshes/" << (file) << " is absent; this test needs the shared " \
-                   << "real stone scans next to the clone";                                         \
+                   << "real stone scans next to the clone";                                           \
   } while (0)

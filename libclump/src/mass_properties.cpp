@@ -50,7 +50,8 @@ MassProperties computeMassProperties(const Mesh& mesh) {
     volume += det / 6.0;
     first += det / 24.0 * sum;
     // Canonical tetrahedron (0, a, b, c): integral of x x^T = det/120 (a a^T + b b^T + c c^T + s s^T).
-    second += det / 120.0 * (a * a.transpose() + b * b.transpose() + c * c.transpose() + sum * sum.transpose());
+    second +=
+        det / 120.0 * (a * a.transpose() + b * b.transpose() + c * c.transpose() + sum * sum.transpose());
   }
   if (!(volume > 0.0) || !std::isfinite(volume)) {
     std::ostringstream message;

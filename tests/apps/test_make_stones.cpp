@@ -18,6 +18,8 @@ using clumpkit::test::runClumpkit;
 
 namespace {
 
+using clumpkit::test::readFile;
+
 std::vector<std::vector<std::string>> readCsv(const fs::path& p) {
   std::ifstream in(p);
   std::vector<std::vector<std::string>> rows;
@@ -29,13 +31,6 @@ std::vector<std::vector<std::string>> readCsv(const fs::path& p) {
     rows.push_back(fields);
   }
   return rows;
-}
-
-std::string readText(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 }  // namespace
@@ -68,8 +63,8 @@ TEST(MakeStones, WritesEveryKindAndFormatWithExactVolumes) {
   }
   // Seeded: a second run gives byte-identical files.
   ASSERT_EQ(runClumpkit("make-stones -o \"" + (dir / "b").string() + "\"" + args).exit_code, 0);
-  for (const char* name : names) EXPECT_EQ(readText(dir / "a" / name), readText(dir / "b" / name)) << name;
-  EXPECT_EQ(readText(dir / "a" / "stones.csv"), readText(dir / "b" / "stones.csv"));
+  for (const char* name : names) EXPECT_EQ(readFile(dir / "a" / name), readFile(dir / "b" / name)) << name;
+  EXPECT_EQ(readFile(dir / "a" / "stones.csv"), readFile(dir / "b" / "stones.csv"));
 }
 
 TEST(MakeStones, BadArgumentsExitWithTwo) {

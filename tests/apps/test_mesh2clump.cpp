@@ -23,17 +23,8 @@ using clumpkit::test::runClumpkit;
 
 namespace {
 
-std::string readText(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void writeText(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary);
-  out << text;
-}
+using clumpkit::test::readFile;
+using clumpkit::test::writeFile;
 
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
@@ -53,7 +44,7 @@ cc::Mesh smallStone(cc::StoneKind kind, std::uint64_t seed) {
 
 std::vector<std::string> csvLines(const fs::path& p) {
   std::vector<std::string> out;
-  std::stringstream s(readText(p));
+  std::stringstream s(readFile(p));
   for (std::string line; std::getline(s, line);)
     if (!line.empty()) out.push_back(line);
   return out;
@@ -88,14 +79,14 @@ TEST(Mesh2Clump, EveryBadInputClassExitsWithTwoAndWritesNothing) {
   const fs::path dir = clumpkit::test::scratchDir("m2c_bad");
   const cc::Mesh stone = smallStone(cc::StoneKind::Crushed, 1);
   cc::writeMesh(stone, (dir / "good.stl").string());
-  const std::string good_stl = readText(dir / "good.stl");
+  const std::string good_stl = readFile(dir / "good.stl");
 
-  writeText(dir / "empty.stl", "");
-  writeText(dir / "garbage.ply", "this is not a mesh\n\x01\x02\x03 at all\n");
-  writeText(dir / "truncated.stl", good_stl.substr(0, good_stl.size() / 2));
-  writeText(dir / "nan.obj", "v 0 0 0\nv 1 0 0\nv 0 nan 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
+  writeFile(dir / "empty.stl", "");
+  writeFile(dir / "garbage.ply", "this is not a mesh\n\x01\x02\x03 at all\n");
+  writeFile(dir / "truncated.stl", good_stl.substr(0, good_stl.size() / 2));
+  writeFile(dir / "nan.obj", "v 0 0 0\nv 1 0 0\nv 0 nan 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
   // A closed "tetrahedron" whose four vertices lie in one plane: non-degenerate faces, zero volume.
-  writeText(dir / "flat.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
+  writeFile(dir / "flat.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
   {
     // Half a stone: a wide opening no hole filling may close.
     cc::Mesh open = stone;
@@ -182,7 +173,7 @@ TEST(Mesh2Clump, GoodRunMeetsItsTargetAndWritesAValidTemplate) {
   const auto r2 = runClumpkit("mesh2clump " + q(dir / "stone.ply") + " -o " + q(out2) +
                               " --target-iou 0.85 --min-radius 0.02deq --seed 3 --units mm --threads 2");
   ASSERT_EQ(r2.exit_code, 0) << r2.output;
-  const auto a = nlohmann::json::parse(readText(out)), b = nlohmann::json::parse(readText(out2));
+  const auto a = nlohmann::json::parse(readFile(out)), b = nlohmann::json::parse(readFile(out2));
   EXPECT_EQ(a["spheres"], b["spheres"]);
   EXPECT_EQ(a["mass_properties"], b["mass_properties"]);
 }
@@ -207,7 +198,7 @@ TEST(Mesh2Clump, FolderModeConvertsEveryStoneAndReportsFailures) {
   cc::writeMesh(smallStone(cc::StoneKind::Crushed, 1), (in / "a.stl").string());
   cc::writeMesh(smallStone(cc::StoneKind::Flat, 2), (in / "sub" / "b.obj").string());
   cc::writeMesh(smallStone(cc::StoneKind::Dented, 3), (in / "sub" / "c.PLY").string());
-  writeText(in / "notes.txt", "not a mesh, ignored");
+  writeFile(in / "notes.txt", "not a mesh, ignored");
 
   auto runFolder = [&](const fs::path& out, int threads) {
     return runClumpkit("mesh2clump " + q(in) + " -o " + q(out) + " --target-iou 0.8 --threads " +
@@ -233,7 +224,7 @@ TEST(Mesh2Clump, FolderModeConvertsEveryStoneAndReportsFailures) {
   EXPECT_TRUE(fs::exists(dir / "out1" / "sub" / "c.json"));
 
   // A bad stone is reported in its row and does not stop the others; the exit code is then 2.
-  writeText(in / "sub" / "broken.stl", "solid nothing\nendsolid\n");
+  writeFile(in / "sub" / "broken.stl", "solid nothing\nendsolid\n");
   const auto bad = runFolder(dir / "out3", 2);
   EXPECT_EQ(bad.exit_code, 2) << bad.output;
   const auto rows3 = csvLines(dir / "out3" / "summary.csv");
@@ -255,8 +246,8 @@ TEST(Mesh2Clump, FolderModeConvertsEveryStoneAndReportsFailures) {
   // On two threads a.stl and sub/b.obj keep their sorted indices (0, 1; "sub/b.obj" < "sub/broken.stl") and
   // so their seeds: the same clumps as on one thread.
   for (const char* name : {"a.json", "sub/b.json"})
-    EXPECT_EQ(nlohmann::json::parse(readText(dir / "out1" / name))["spheres"],
-              nlohmann::json::parse(readText(dir / "out3" / name))["spheres"])
+    EXPECT_EQ(nlohmann::json::parse(readFile(dir / "out1" / name))["spheres"],
+              nlohmann::json::parse(readFile(dir / "out3" / name))["spheres"])
         << name;
 }
 
@@ -282,7 +273,7 @@ TEST(Mesh2Clump, SweepWritesCsvAndSvgForEveryGenerator) {
     EXPECT_LE(iou, 1.0);
   }
   EXPECT_GE(with_values, 9);
-  const std::string svg = readText(dir / "s.sweep.svg");
+  const std::string svg = readFile(dir / "s.sweep.svg");
   EXPECT_EQ(svg.rfind("<?xml", 0), 0u);
   EXPECT_NE(svg.find("<svg"), std::string::npos);
   EXPECT_NE(svg.find("</svg>"), std::string::npos);

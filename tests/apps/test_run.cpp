@@ -12,17 +12,12 @@
 
 namespace {
 
+using clumpkit::test::readFile;
+
 using clumpkit::test::runClumpkit;
 using clumpkit::test::scratchDir;
 using nlohmann::json;
 namespace fs = std::filesystem;
-
-std::string readFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
 
 int lineCount(const std::string& text) {
   return static_cast<int>(std::count(text.begin(), text.end(), '\n'));

@@ -22,17 +22,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string readText(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void writeText(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary);
-  out << text;
-}
+using clumpkit::test::readFile;
+using clumpkit::test::writeFile;
 
 std::vector<std::string> lines(const std::string& text) {
   std::vector<std::string> out;
@@ -121,7 +112,7 @@ TEST(Sha256, KnownVectors) {
 
 TEST(Sha256, FileMatchesTheStandardMillionA) {
   const fs::path dir = clumpkit::test::scratchDir("io_sha");
-  writeText(dir / "a.txt", std::string(1000000, 'a'));  // spans many read buffers and blocks
+  writeFile(dir / "a.txt", std::string(1000000, 'a'));  // spans many read buffers and blocks
   EXPECT_EQ(cc::sha256File((dir / "a.txt").string()),
             "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
   EXPECT_THROW(cc::sha256File((dir / "missing.txt").string()), cc::Error);
@@ -159,14 +150,14 @@ TEST(ClumpJson, RoundTripIsExact) {
   EXPECT_EQ(r.seed, c.seed);
 
   // The document has exactly the contract's fields, with the principal axes one per row.
-  const nlohmann::json doc = nlohmann::json::parse(readText(path));
+  const nlohmann::json doc = nlohmann::json::parse(readFile(path));
   EXPECT_EQ(doc["format"], "clumpkit-clump");
   EXPECT_EQ(doc["version"], 1);
   for (const char* key : {"source", "mass_properties", "spheres", "metrics", "generator"})
     EXPECT_TRUE(doc.contains(key)) << key;
   EXPECT_EQ(doc["mass_properties"]["principal_axes"][0], nlohmann::json::parse("[0, 0, -1]"));
   EXPECT_EQ(doc["spheres"][0]["radius"].get<double>(), 0.1 + 0.2);
-  EXPECT_NE(readText(path).find("0.30000000000000004"), std::string::npos) << "17 significant digits";
+  EXPECT_NE(readFile(path).find("0.30000000000000004"), std::string::npos) << "17 significant digits";
   // No temporary file is left next to it.
   int files = 0;
   for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
@@ -179,7 +170,7 @@ TEST(ClumpJson, NonFiniteMetricsAreWrittenAsNull) {
   c.metrics.axis_angle_deg = std::numeric_limits<double>::quiet_NaN();
   const std::string path = (dir / "c.json").string();
   cc::writeClumpJson(c, path);
-  EXPECT_TRUE(nlohmann::json::parse(readText(path))["metrics"]["axis_angle_deg"].is_null());
+  EXPECT_TRUE(nlohmann::json::parse(readFile(path))["metrics"]["axis_angle_deg"].is_null());
   EXPECT_TRUE(std::isnan(cc::readClumpJson(path).metrics.axis_angle_deg));
 }
 
@@ -188,7 +179,7 @@ TEST(ClumpJson, ValidationNamesTheFileAndTheField) {
   const std::string good = cc::clumpJsonText(awkwardClump());
   auto expectError = [&](const std::string& name, const std::string& text, const std::string& needle) {
     const fs::path p = dir / name;
-    writeText(p, text);
+    writeFile(p, text);
     try {
       cc::readClumpJson(p.string());
       ADD_FAILURE() << name << ": no error";
@@ -233,13 +224,13 @@ TEST(AtomicWrite, ReplacesWholeFilesAndLeavesNothingOnFailure) {
   const std::string path = (dir / "out.txt").string();
   cc::writeFileAtomically(path, "first");
   cc::writeFileAtomically(path, "second, longer");
-  EXPECT_EQ(readText(path), "second, longer");
+  EXPECT_EQ(readFile(path), "second, longer");
   EXPECT_THROW(cc::writeFileAtomically((dir / "no" / "such" / "dir.txt").string(), "x"), cc::Error);
   // The target is a non-empty folder: the rename fails; the folder and its content stay, no temp file stays.
   fs::create_directories(dir / "busy");
-  writeText(dir / "busy" / "keep.txt", "keep");
+  writeFile(dir / "busy" / "keep.txt", "keep");
   EXPECT_THROW(cc::writeFileAtomically((dir / "busy").string(), "x"), cc::Error);
-  EXPECT_EQ(readText(dir / "busy" / "keep.txt"), "keep");
+  EXPECT_EQ(readFile(dir / "busy" / "keep.txt"), "keep");
   int entries = 0;
   for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir)) ++entries;
   EXPECT_EQ(entries, 2);  // out.txt and busy/
@@ -256,7 +247,7 @@ TEST(Exports, EveryFormatReadsBackToTheSameSpheres) {
   auto written = cc::exportClump(c, mesh, cc::ExportFormat::Csv, base);
   ASSERT_EQ(written, std::vector<std::string>{base + ".csv"});
   {
-    const auto ls = lines(readText(written[0]));
+    const auto ls = lines(readFile(written[0]));
     ASSERT_EQ(ls.size(), 4u);
     EXPECT_EQ(ls[0], "x,y,z,r");
     for (std::size_t i = 0; i < 3; ++i) {
@@ -275,7 +266,7 @@ TEST(Exports, EveryFormatReadsBackToTheSameSpheres) {
   written = cc::exportClump(c, mesh, cc::ExportFormat::Yade, base);
   ASSERT_EQ(written, std::vector<std::string>{base + ".yade.txt"});
   {
-    const auto ls = lines(readText(written[0]));
+    const auto ls = lines(readFile(written[0]));
     ASSERT_FALSE(ls.empty());
     EXPECT_EQ(ls[0], "#format x_y_z_r_clumpId");
     std::size_t k = 0;
@@ -298,7 +289,7 @@ TEST(Exports, EveryFormatReadsBackToTheSameSpheres) {
   written = cc::exportClump(c, mesh, cc::ExportFormat::Liggghts, base);
   ASSERT_EQ(written, std::vector<std::string>{base + ".liggghts.txt"});
   {
-    const std::string text = readText(written[0]);
+    const std::string text = readFile(written[0]);
     EXPECT_NE(text.find("nspheres 3 "), std::string::npos);
     EXPECT_NE(text.find("spheres file stone-1.liggghts.txt scale 1.0"), std::string::npos);
     std::size_t k = 0;
@@ -321,7 +312,7 @@ TEST(Exports, EveryFormatReadsBackToTheSameSpheres) {
   ASSERT_EQ(written, std::vector<std::string>{base + ".p3dat"});
   {
     std::string command;
-    for (const auto& l : lines(readText(written[0]))) {
+    for (const auto& l : lines(readFile(written[0]))) {
       if (l.empty() || l[0] == ';') continue;
       std::string part = l;
       const auto dots = part.rfind("...");
@@ -379,7 +370,7 @@ TEST(Exports, EveryFormatReadsBackToTheSameSpheres) {
     return numbers(m.size() > 1 ? m[1].str() : "");
   };
   {
-    const std::string xml = readText(written[0]);
+    const std::string xml = readFile(written[0]);
     EXPECT_NE(xml.find("NumberOfPoints=\"3\" NumberOfCells=\"3\""), std::string::npos);
     const auto radius = dataArray(xml, "Name=\"radius\"");
     const auto points = dataArray(xml, "NumberOfComponents=\"3\"");
@@ -393,7 +384,7 @@ TEST(Exports, EveryFormatReadsBackToTheSameSpheres) {
     EXPECT_EQ(types, std::vector<double>(3, 1.0));  // VTK_VERTEX
   }
   {
-    const std::string xml = readText(written[1]);
+    const std::string xml = readFile(written[1]);
     EXPECT_NE(xml.find("NumberOfPoints=\"4\" NumberOfCells=\"4\""), std::string::npos);
     const auto points = dataArray(xml, "NumberOfComponents=\"3\"");
     const auto connectivity = dataArray(xml, "Name=\"connectivity\"");
@@ -455,7 +446,7 @@ TEST(ExternalReaders, YadeTextClumpsBuildsOneClumpOfOurSpheres) {
   const fs::path dir = clumpkit::test::scratchDir("io_yade");
   const cc::ClumpTemplate c = smallClump();
   const auto files = cc::exportClump(c, tetrahedron(), cc::ExportFormat::Yade, (dir / "demo").string());
-  writeText(dir / "read.py",
+  writeFile(dir / "read.py",
             "from yade import ymport\n"
             "ymport.textClumps('" +
                 files[0] +
@@ -487,7 +478,7 @@ TEST(ExternalReaders, LiggghtsAcceptsTheMultisphereFileAndOurUsageLine) {
   const auto files = cc::exportClump(c, tetrahedron(), cc::ExportFormat::Liggghts, (dir / "demo").string());
   // Take the fix command from the file's own usage comment, with RHO = 2500 and its M and inertia filled in.
   std::string usage, values;
-  for (const auto& l : lines(readText(files[0]))) {
+  for (const auto& l : lines(readFile(files[0]))) {
     if (l.rfind("# usage: ", 0) == 0) usage = l.substr(9);
     if (l.rfind("# with M = RHO * ", 0) == 0) values = l;
   }
@@ -509,7 +500,7 @@ TEST(ExternalReaders, LiggghtsAcceptsTheMultisphereFileAndOurUsageLine) {
   replace(usage, "RHO", std::to_string(rho));
   replace(usage, "mass M", "mass " + std::to_string(rho * c.mass.volume));
   replace(usage, " Ixx Ixy Ixz Iyy Iyz Izz", tensor);
-  writeText(
+  writeFile(
       dir / "in.test",
       "atom_style sphere\natom_modify map array\nboundary f f f\nnewton off\ncommunicate single vel yes\n"
       "units si\nregion domain block -0.05 0.05 -0.05 0.05 -0.05 0.05 units box\ncreate_box 1 domain\n"

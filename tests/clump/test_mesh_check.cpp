@@ -6,6 +6,7 @@
 #include "clumpkit/clump/mesh_check.hpp"
 
 #include "support.hpp"
+#include "test_shapes.hpp"
 
 #include <gtest/gtest.h>
 
@@ -66,34 +67,7 @@ Mesh octahedron(double r) {
 }
 
 Mesh icosphere(int level, double r, const Eigen::RowVector3d& center = Eigen::RowVector3d::Zero()) {
-  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
-                                    {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
-                                    {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  for (auto& p : v) p.normalize();
-  std::vector<Eigen::RowVector3i> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
-                                       {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-                                       {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
-                                       {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
-  for (int l = 0; l < level; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    auto midpoint = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
-      const auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      v.push_back((v[size_t(a)] + v[size_t(b)]).normalized());
-      return mid[key] = int(v.size()) - 1;
-    };
-    std::vector<Eigen::RowVector3i> next;
-    for (const auto& tri : f) {
-      const int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]), c = midpoint(tri[2], tri[0]);
-      next.insert(next.end(), {{tri[0], a, c}, {tri[1], b, a}, {tri[2], c, b}, {a, b, c}});
-    }
-    f = std::move(next);
-  }
-  std::vector<Eigen::RowVector3d> points;
-  for (const auto& p : v) points.push_back(r * p.transpose() + center);
-  return makeMesh(points, f);
+  return clumpkit::test::icosphereMesh(level, r, center.transpose());
 }
 
 /// Both meshes' vertices, the second's faces renumbered after the first's.

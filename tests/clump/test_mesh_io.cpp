@@ -5,6 +5,7 @@
 #include "clumpkit/clump/mesh.hpp"
 
 #include "support.hpp"
+#include "test_shapes.hpp"
 
 #include <gtest/gtest.h>
 
@@ -50,37 +51,7 @@ double divergenceVolume(const Mesh& m) {
 
 /// Icosphere around `center`: 20 * 4^level outward triangles.
 Mesh icosphere(int level, double r, const Eigen::RowVector3d& center) {
-  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
-                                    {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
-                                    {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  for (auto& p : v) p.normalize();
-  std::vector<Eigen::Vector3i> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
-                                    {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-                                    {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
-                                    {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
-  for (int l = 0; l < level; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    auto midpoint = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
-      const auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      v.push_back((v[size_t(a)] + v[size_t(b)]).normalized());
-      return mid[key] = int(v.size()) - 1;
-    };
-    std::vector<Eigen::Vector3i> next;
-    for (const auto& tri : f) {
-      const int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]), c = midpoint(tri[2], tri[0]);
-      next.insert(next.end(), {{tri[0], a, c}, {tri[1], b, a}, {tri[2], c, b}, {a, b, c}});
-    }
-    f = std::move(next);
-  }
-  Mesh m;
-  m.V.resize(Eigen::Index(v.size()), 3);
-  for (size_t i = 0; i < v.size(); ++i) m.V.row(Eigen::Index(i)) = r * v[i].transpose() + center;
-  m.F.resize(Eigen::Index(f.size()), 3);
-  for (size_t i = 0; i < f.size(); ++i) m.F.row(Eigen::Index(i)) = f[i].transpose();
-  return m;
+  return clumpkit::test::icosphereMesh(level, r, center.transpose());
 }
 
 void writeBytes(const fs::path& path, const std::string& bytes) {

@@ -69,4 +69,10 @@ inline clump::Mesh ellipsoidMesh(int level, const Eigen::Vector3d& radii,
   return m;
 }
 
+/// Icosphere of radius r about `centre` (20 * 4^level outward triangles, vertices on the sphere).
+inline clump::Mesh icosphereMesh(int level, double r,
+                                 const Eigen::Vector3d& centre = Eigen::Vector3d::Zero()) {
+  return ellipsoidMesh(level, Eigen::Vector3d::Constant(r), centre);
+}
+
 }  // namespace clumpkit::test

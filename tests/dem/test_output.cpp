@@ -16,15 +16,10 @@
 
 namespace {
 
+using clumpkit::test::readFile;
+
 namespace dem = clumpkit::dem;
 using dem::Vec3;
-
-std::string readFile(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
 
 std::vector<std::string> lines(const std::string& text) {
   std::vector<std::string> out;

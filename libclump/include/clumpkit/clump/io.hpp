@@ -5,8 +5,8 @@
 #include "clumpkit/clump/clump.hpp"
 #include "clumpkit/clump/generate.hpp"
 #include "clumpkit/clump/mass_properties.hpp"
-#include "clumpkit/clump/metrics.hpp"
 #include "clumpkit/clump/mesh.hpp"
+#include "clumpkit/clump/metrics.hpp"
 
 #include <string>
 #include <vector>
@@ -15,7 +15,7 @@ namespace clumpkit::clump {
 
 struct ClumpTemplate {
   std::string source_file, source_sha256, units;
-  MassProperties mass;   ///< the mesh's exact values (per unit density)
+  MassProperties mass;  ///< the mesh's exact values (per unit density)
   Spheres spheres;
   Metrics metrics;
   std::string method;
@@ -43,7 +43,7 @@ std::string sha256Hex(const std::string& data);
 /// The text writeClumpJson writes (numbers with 17 significant digits; non-finite values as null).
 std::string clumpJsonText(const ClumpTemplate& clump);
 
-const char* exportFormatName(ExportFormat format);        ///< "csv", "yade", "liggghts", "pfc", "vtu"
+const char* exportFormatName(ExportFormat format);           ///< "csv", "yade", "liggghts", "pfc", "vtu"
 ExportFormat exportFormatFromName(const std::string& name);  ///< throws Error for an unknown name
 
 }  // namespace clumpkit::clump

@@ -12,10 +12,10 @@ namespace clumpkit::clump {
 struct MassProperties {
   double volume = 0.0;
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();  ///< about the centroid, mesh axes
-  Eigen::Vector3d principal_moments = Eigen::Vector3d::Zero();  ///< ascending
-  Eigen::Matrix3d principal_axes = Eigen::Matrix3d::Identity(); ///< columns, right-handed, match moments
-  double d_eq = 0.0;  ///< equivalent sphere diameter (6V/pi)^(1/3)
+  Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();             ///< about the centroid, mesh axes
+  Eigen::Vector3d principal_moments = Eigen::Vector3d::Zero();   ///< ascending
+  Eigen::Matrix3d principal_axes = Eigen::Matrix3d::Identity();  ///< columns, right-handed, match moments
+  double d_eq = 0.0;                                             ///< equivalent sphere diameter (6V/pi)^(1/3)
 };
 
 /// Exact for the polyhedron. Coordinates are shifted to a vertex-mean origin in double before summing so
@@ -27,10 +27,10 @@ void principalFrame(const Eigen::Matrix3d& inertia, Eigen::Vector3d* moments, Ei
 
 struct ShapeDescriptors {
   double length_L = 0.0, width_I = 0.0, thickness_S = 0.0;  ///< extents along the principal axes
-  double elongation = 0.0;   ///< I / L (Zingg)
-  double flatness = 0.0;     ///< S / I (Zingg)
-  double sphericity = 0.0;   ///< Wadell: pi^(1/3) (6V)^(2/3) / A
-  double convexity = 0.0;    ///< V / V_hull
+  double elongation = 0.0;                                  ///< I / L (Zingg)
+  double flatness = 0.0;                                    ///< S / I (Zingg)
+  double sphericity = 0.0;                                  ///< Wadell: pi^(1/3) (6V)^(2/3) / A
+  double convexity = 0.0;                                   ///< V / V_hull
   double surface_area = 0.0;
 };
 
