@@ -23,6 +23,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -43,10 +44,10 @@ constexpr double kMm = 1e-3;  // metres per millimetre
 /// intermediate principal extent that maps it onto a sieve size.
 struct TemplateShape {
   std::string name;
-  clump::Spheres spheres;                   ///< in `unit_m` metres per unit
-  clump::MassProperties mass;               ///< per unit density, own units
-  double size = 0.0;                        ///< intermediate principal extent, own units
-  double unit_m = 1e-3;                     ///< metres per unit
+  clump::Spheres spheres;      ///< in `unit_m` metres per unit
+  clump::MassProperties mass;  ///< per unit density, own units
+  double size = 0.0;           ///< intermediate principal extent, own units
+  double unit_m = 1e-3;        ///< metres per unit
 };
 
 double lengthUnitInMetres(const std::string& units, const std::string& where) {
@@ -92,8 +93,8 @@ double classTargetIou(const MixtureConfig& c, double class_upper_mm) {
 }
 
 /// Loads (or converts and caches) every shape of the library at one fidelity level.
-std::vector<TemplateShape> loadLibrary(const MixtureConfig& config, double target_iou, const fs::path& cache_dir,
-                                       int threads) {
+std::vector<TemplateShape> loadLibrary(const MixtureConfig& config, double target_iou,
+                                       const fs::path& cache_dir, int threads) {
   std::vector<TemplateShape> shapes;
   if (config.shapes == "spheres") {
     TemplateShape s;
@@ -183,22 +184,22 @@ Eigen::Quaterniond randomOrientation(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const double u1 = u(rng), u2 = u(rng), u3 = u(rng);
   const double a = std::sqrt(1.0 - u1), b = std::sqrt(u1);
-  return Eigen::Quaterniond(a * std::sin(2 * M_PI * u2), a * std::cos(2 * M_PI * u2), b * std::sin(2 * M_PI * u3),
-                            b * std::cos(2 * M_PI * u3))
+  return Eigen::Quaterniond(a * std::sin(2 * M_PI * u2), a * std::cos(2 * M_PI * u2),
+                            b * std::sin(2 * M_PI * u3), b * std::cos(2 * M_PI * u3))
       .normalized();
 }
 
 struct Stone {
   int size_class = 0;
   int shape = 0;
-  double scale = 1.0;      ///< template units to metres
-  double bound_m = 0.0;    ///< bounding radius about the centre of mass
+  double scale = 1.0;    ///< template units to metres
+  double bound_m = 0.0;  ///< bounding radius about the centre of mass
   double volume_m3 = 0.0;
 };
 
 /// Bins placed bounding spheres on a coarse grid so placement tests only neighbours.
 class PlacementGrid {
-public:
+ public:
   explicit PlacementGrid(double cell) : cell_(cell) {}
   bool fits(const Vec3& p, double r) const {
     const int reach = static_cast<int>(std::ceil((r + max_radius_) / cell_));
@@ -209,7 +210,8 @@ public:
           auto it = cells_.find(hash(c + Eigen::Vector3i(i, j, k)));
           if (it == cells_.end()) continue;
           for (int idx : it->second)
-            if ((centers_[static_cast<size_t>(idx)] - p).norm() < r + radii_[static_cast<size_t>(idx)]) return false;
+            if ((centers_[static_cast<size_t>(idx)] - p).norm() < r + radii_[static_cast<size_t>(idx)])
+              return false;
         }
     return true;
   }
@@ -220,9 +222,10 @@ public:
     max_radius_ = std::max(max_radius_, r);
   }
 
-private:
+ private:
   Eigen::Vector3i key(const Vec3& p) const {
-    return Eigen::Vector3i(static_cast<int>(std::floor(p.x() / cell_)), static_cast<int>(std::floor(p.y() / cell_)),
+    return Eigen::Vector3i(static_cast<int>(std::floor(p.x() / cell_)),
+                           static_cast<int>(std::floor(p.y() / cell_)),
                            static_cast<int>(std::floor(p.z() / cell_)));
   }
   static long long hash(const Eigen::Vector3i& c) {
@@ -242,7 +245,8 @@ std::vector<Vec3> placeStones(const std::vector<Stone>& stones, double mould_rad
                               double* column_top) {
   std::vector<size_t> order(stones.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return stones[a].bound_m > stones[b].bound_m; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return stones[a].bound_m > stones[b].bound_m; });
   double max_bound = 0.0;
   for (const auto& s : stones) max_bound = std::max(max_bound, s.bound_m);
   PlacementGrid grid(2.0 * max_bound);
@@ -305,8 +309,104 @@ double kineticEnergy(const dem::World& world) {
 
 double topOfParticles(const dem::World& world) {
   double top = -INFINITY;
-  for (int s = 0; s < world.numSpheres(); ++s) top = std::max(top, world.spherePosition(s).z() + world.sphereRadius(s));
+  for (int s = 0; s < world.numSpheres(); ++s)
+    top = std::max(top, world.spherePosition(s).z() + world.sphereRadius(s));
   return top;
+}
+
+/// The core of a specimen: a cylinder on the mould axis, clear of the mould wall and of the platens (or the
+/// free surface) by a band of a few stone sizes, where the walls no longer order the packing.
+struct Core {
+  double radius = 0.0, z_low = 0.0, z_high = 0.0;  ///< m
+  bool empty() const { return !(radius > 0.0 && z_high > z_low); }
+};
+
+Core coreOf(double mould_radius, double bottom, double top, double band) {
+  Core core;
+  core.radius = mould_radius - band;
+  core.z_low = bottom + band;
+  core.z_high = top - band;
+  return core;
+}
+
+/// Stone fraction of the core, sampled on a regular lattice of points (a point held by several member
+/// spheres counts once, so overlaps inside a clump or between stones do not count twice). NaN for an
+/// empty core. The lattice is walked cell by cell so that each point tests only nearby spheres.
+double coreSolidFraction(const dem::World& world, const Core& core) {
+  if (core.empty() || world.numSpheres() == 0) return std::nan("");
+  double rmax = 0.0, rmin = INFINITY;
+  std::vector<Vec3> centre(static_cast<size_t>(world.numSpheres()));
+  std::vector<double> r2(centre.size());
+  for (int s = 0; s < world.numSpheres(); ++s) {
+    rmax = std::max(rmax, world.sphereRadius(s));
+    rmin = std::min(rmin, world.sphereRadius(s));
+    centre[static_cast<size_t>(s)] = world.spherePosition(s);
+    r2[static_cast<size_t>(s)] = world.sphereRadius(s) * world.sphereRadius(s);
+  }
+  const double volume = M_PI * core.radius * core.radius * (core.z_high - core.z_low);
+  // Spacing: fine against the smallest sphere (the sampling error falls as its square), at most ~4e6 points.
+  const double h = std::max(rmin / 8.0, std::cbrt(volume / 4e6));
+  const int m = std::max(1, static_cast<int>(std::ceil(2.0 * rmax / h)));  // lattice points per cell edge
+  const double cell = m * h;
+  const double x0 = -core.radius, z0 = core.z_low;
+  const int nxy = static_cast<int>(std::ceil(2.0 * core.radius / cell));
+  const int nz = static_cast<int>(std::ceil((core.z_high - core.z_low) / cell));
+  // Bins with one cell of padding, since a sphere holding a point has its centre within 2 rmax of it.
+  const int px = nxy + 2, pz = nz + 2;
+  std::vector<std::vector<int>> bins(static_cast<size_t>(px) * px * pz);
+  auto bin = [&](int i, int j, int k) -> std::vector<int>& {
+    return bins[(static_cast<size_t>(k + 1) * px + static_cast<size_t>(j + 1)) * px +
+                static_cast<size_t>(i + 1)];
+  };
+  for (int s = 0; s < world.numSpheres(); ++s) {
+    const Vec3& p = centre[static_cast<size_t>(s)];
+    const int i = static_cast<int>(std::floor((p.x() - x0) / cell));
+    const int j = static_cast<int>(std::floor((p.y() - x0) / cell));
+    const int k = static_cast<int>(std::floor((p.z() - z0) / cell));
+    if (i < -1 || j < -1 || k < -1 || i > nxy || j > nxy || k > nz) continue;
+    bin(i, j, k).push_back(s);
+  }
+  long long inside = 0, total = 0;
+  std::vector<int> near;
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < nxy; ++j)
+      for (int i = 0; i < nxy; ++i) {
+        near.clear();
+        for (int dk = -1; dk <= 1; ++dk)
+          for (int dj = -1; dj <= 1; ++dj)
+            for (int di = -1; di <= 1; ++di) {
+              const auto& b = bin(i + di, j + dj, k + dk);
+              near.insert(near.end(), b.begin(), b.end());
+            }
+        for (int c = 0; c < m; ++c) {
+          const double z = z0 + (k * m + c + 0.5) * h;
+          if (z > core.z_high) break;
+          for (int b = 0; b < m; ++b) {
+            const double y = x0 + (j * m + b + 0.5) * h;
+            for (int a = 0; a < m; ++a) {
+              const double x = x0 + (i * m + a + 0.5) * h;
+              if (x * x + y * y > core.radius * core.radius) continue;
+              ++total;
+              const Vec3 q(x, y, z);
+              for (int s : near)
+                if ((centre[static_cast<size_t>(s)] - q).squaredNorm() <= r2[static_cast<size_t>(s)]) {
+                  ++inside;
+                  break;
+                }
+            }
+          }
+        }
+      }
+  return total > 0 ? static_cast<double>(inside) / static_cast<double>(total) : std::nan("");
+}
+
+nlohmann::json coreJson(const Core& core, double fraction) {
+  nlohmann::json j = {{"radius_mm", core.radius / kMm},
+                      {"z_low_mm", core.z_low / kMm},
+                      {"z_high_mm", core.z_high / kMm},
+                      {"solid_fraction", nullptr}};
+  if (std::isfinite(fraction)) j["solid_fraction"] = fraction;
+  return j;
 }
 
 void failIfBad(const dem::StepStats& stats, const char* stage) {
@@ -330,8 +430,9 @@ std::string csvNumber(double v) {
 std::string defaultShapeLibrary() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  for (const fs::path& candidate : {exe.parent_path() / "../share/clumpkit/stones", exe.parent_path() / "../../data/stones",
-                                   fs::path(CLUMPKIT_DATA_DIR) / "stones"}) {
+  for (const fs::path& candidate :
+       {exe.parent_path() / "../share/clumpkit/stones", exe.parent_path() / "../../data/stones",
+        fs::path(CLUMPKIT_DATA_DIR) / "stones"}) {
     if (fs::is_directory(candidate)) return fs::weakly_canonical(candidate).string();
   }
   return (fs::path(CLUMPKIT_DATA_DIR) / "stones").string();
@@ -352,7 +453,8 @@ SpecimenVolumes specimenVolumes(const MixtureConfig& config, double stone_mass_g
     v.voidless_volume_mm3 = v.mix_mass_g / config.volumetrics.gmm * 1000.0;
     v.mastic_volume_mm3 = std::max(0.0, v.voidless_volume_mm3 - stone_volume_mm3);
   } else {
-    v.mastic_volume_mm3 = fines_mass / config.volumetrics.gsb * 1000.0 + binder_mass / config.volumetrics.gb * 1000.0;
+    v.mastic_volume_mm3 =
+        fines_mass / config.volumetrics.gsb * 1000.0 + binder_mass / config.volumetrics.gb * 1000.0;
     v.voidless_volume_mm3 = stone_volume_mm3 + v.mastic_volume_mm3;
   }
   return v;
@@ -384,14 +486,14 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   for (size_t c = 0; c < classes.size(); ++c) {
     const double iou = classTargetIou(config, classes[c].upper_mm);
     const int level = static_cast<int>(std::lround(iou * 1000.0));
-    if (!by_level.count(level)) by_level[level] = loadLibrary(config, iou, out / "shape_cache", options.threads);
+    if (!by_level.count(level))
+      by_level[level] = loadLibrary(config, iou, out / "shape_cache", options.threads);
     library[c] = by_level[level];
     library_progress.update(static_cast<std::int64_t>(c + 1));
   }
   library_progress.finish();
   std::vector<LibraryShape> volumes;
-  for (const auto& s : library[0])
-    volumes.push_back({s.name, s.mass.volume / std::pow(s.size, 3)});
+  for (const auto& s : library[0]) volumes.push_back({s.name, s.mass.volume / std::pow(s.size, 3)});
 
   // 2. The stone list. A height target is met by estimating the mass at a typical compacted density.
   double stone_mass_g = config.specimen_mass_g;
@@ -411,7 +513,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     s.size_class = spec.size_class;
     s.shape = spec.shape;
     s.scale = spec.size_mm * kMm / t.size;
-    for (const auto& sp : t.spheres) s.bound_m = std::max(s.bound_m, ((sp.center - t.mass.centroid).norm() + sp.radius) * s.scale);
+    for (const auto& sp : t.spheres)
+      s.bound_m = std::max(s.bound_m, ((sp.center - t.mass.centroid).norm() + sp.radius) * s.scale);
     s.volume_m3 = t.mass.volume * std::pow(s.scale, 3);
     stone_volume_m3 += s.volume_m3;
     actual_mass_g += s.volume_m3 * density * 1e3;
@@ -430,7 +533,9 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   wd.time_step = config.time_step;
   wd.threads = options.threads;
   dem::World world(wd);
-  const dem::MaterialId stone_material = world.addMaterial(config.stone);
+  dem::MaterialDef stone_def = config.stone;
+  stone_def.mastic = config.mastic.def;  // the fines and binder bond the stones (none by default)
+  const dem::MaterialId stone_material = world.addMaterial(stone_def);
   dem::MaterialDef wall_material = config.stone;
   wall_material.name = "steel";
   wall_material.friction = 0.0;  // mould walls are lubricated/smooth in the lab
@@ -444,7 +549,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     const TemplateShape& t = library[static_cast<size_t>(s.size_class)][static_cast<size_t>(s.shape)];
     dem::ClumpShapeDef shape;
     shape.name = t.name;
-    for (const auto& sp : t.spheres) shape.spheres.push_back({(sp.center - t.mass.centroid) * s.scale, sp.radius * s.scale});
+    for (const auto& sp : t.spheres)
+      shape.spheres.push_back({(sp.center - t.mass.centroid) * s.scale, sp.radius * s.scale});
     shape.volume = s.volume_m3;
     shape.centroid = Vec3::Zero();
     shape.inertia_per_density = t.mass.inertia * std::pow(s.scale, 5);
@@ -475,8 +581,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   platen.point = Vec3(0, 0, column_top + 0.01);
   platen.normal = -Vec3::UnitZ();
   const dem::WallId platen_id = world.addWall(platen);
-  std::fprintf(stderr, "compact: %zu stones (%d spheres), %.1f g of stones, time step %.3g s\n", stones.size(),
-               sphere_count, actual_mass_g, world.timeStep());
+  std::fprintf(stderr, "compact: %zu stones (%d spheres), %.1f g of stones, time step %.3g s\n",
+               stones.size(), sphere_count, actual_mass_g, world.timeStep());
 
   dem::OutputOptions frames;
   frames.energy = false;
@@ -489,6 +595,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   }
 
   // 4. Settle under gravity until the mean kinetic energy per stone falls below the threshold.
+  const auto settle_start = std::chrono::steady_clock::now();
+  const std::clock_t settle_cpu = std::clock();
   const double dt = world.timeStep();
   const auto settle_steps = static_cast<std::int64_t>(std::ceil(config.settle_max_s / dt));
   Progress settle("settle", settle_steps, "steps");
@@ -509,6 +617,15 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   }
   settle.finish();
   if (writer) writer->write(world);
+  // The core excludes two of the largest stone sizes (diameters, for spheres) next to every boundary.
+  double largest_size_m = 0.0;
+  for (const auto& spec : specs) largest_size_m = std::max(largest_size_m, spec.size_mm * kMm);
+  const double core_band = 2.0 * largest_size_m;
+  const double settled_top = topOfParticles(world);
+  const Core settled_core = coreOf(mould_radius, 0.0, settled_top, core_band);
+  const double settled_core_fraction = coreSolidFraction(world, settled_core);
+  const auto compaction_start = std::chrono::steady_clock::now();
+  const std::clock_t compaction_cpu = std::clock();
 
   // 5. Compaction: the platen is placed on the specimen and servo-controlled to the target force.
   std::vector<CompactionRow> rows;
@@ -537,7 +654,9 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   };
 
   const ProcedureConfig& proc = config.procedure;
-  if (proc.type == ProcedureType::Static) {
+  if (proc.type == ProcedureType::Settle) {
+    record(0);  // the poured specimen, the platen resting on its highest stone without load
+  } else if (proc.type == ProcedureType::Static) {
     const auto ramp_steps = static_cast<std::int64_t>(std::ceil(proc.ramp_s / dt));
     const auto total_steps = ramp_steps + static_cast<std::int64_t>(std::ceil(proc.hold_s / dt));
     const std::int64_t row_every = std::max<std::int64_t>(1, total_steps / proc.load_steps);
@@ -573,8 +692,10 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
         const double t = world.time() - t0;
         const double ease = std::min(1.0, t / (0.25 * proc.period_s));
         const double tilt = theta * ease;
-        const Vec3 axis(std::sin(tilt) * std::cos(omega * t), std::sin(tilt) * std::sin(omega * t), std::cos(tilt));
-        const Vec3 axis_rate = Vec3(-std::sin(tilt) * std::sin(omega * t), std::sin(tilt) * std::cos(omega * t), 0.0) * omega;
+        const Vec3 axis(std::sin(tilt) * std::cos(omega * t), std::sin(tilt) * std::sin(omega * t),
+                        std::cos(tilt));
+        const Vec3 axis_rate =
+            Vec3(-std::sin(tilt) * std::sin(omega * t), std::sin(tilt) * std::cos(omega * t), 0.0) * omega;
         dem::WallState& m = world.wall(mould_id);
         m.point = Vec3(0, 0, 0.5 * world.wall(platen_id).point.z());
         m.normal = axis.normalized();
@@ -583,27 +704,31 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
       }
       record(g);
       char extra[64];
-      std::snprintf(extra, sizeof extra, "height %.2f mm  Gmm %.1f %%", rows.back().height_mm, rows.back().gmm_percent);
+      std::snprintf(extra, sizeof extra, "height %.2f mm  Gmm %.1f %%", rows.back().height_mm,
+                    rows.back().gmm_percent);
       gyrate.update(g, extra);
     }
     gyrate.finish();
   }
 
+  const auto compaction_end = std::chrono::steady_clock::now();
+  const std::clock_t compaction_end_cpu = std::clock();
+
   // 6. Outputs.
   std::ostringstream csv;
   csv << "gyration,time,height,solid_fraction,gmm_percent,air_voids,coordination_number,mean_contact_force\n";
   for (const auto& r : rows)
-    csv << r.gyration << ',' << csvNumber(r.time) << ',' << csvNumber(r.height_mm) << ',' << csvNumber(r.solid_fraction)
-        << ',' << csvNumber(r.gmm_percent) << ',' << csvNumber(r.air_voids) << ',' << csvNumber(r.coordination_number)
-        << ',' << csvNumber(r.mean_contact_force) << '\n';
+    csv << r.gyration << ',' << csvNumber(r.time) << ',' << csvNumber(r.height_mm) << ','
+        << csvNumber(r.solid_fraction) << ',' << csvNumber(r.gmm_percent) << ',' << csvNumber(r.air_voids)
+        << ',' << csvNumber(r.coordination_number) << ',' << csvNumber(r.mean_contact_force) << '\n';
   clump::writeFileAtomically((out / "compaction.csv").string(), csv.str());
 
   std::ostringstream spheres;
   spheres << "clump,x,y,z,r\n";
   for (int s = 0; s < world.numSpheres(); ++s) {
     const Vec3 p = world.spherePosition(s) / kMm;
-    spheres << world.sphereClump(s) << ',' << csvNumber(p.x()) << ',' << csvNumber(p.y()) << ',' << csvNumber(p.z())
-            << ',' << csvNumber(world.sphereRadius(s) / kMm) << '\n';
+    spheres << world.sphereClump(s) << ',' << csvNumber(p.x()) << ',' << csvNumber(p.y()) << ','
+            << csvNumber(p.z()) << ',' << csvNumber(world.sphereRadius(s) / kMm) << '\n';
   }
   clump::writeFileAtomically((out / "spheres_final.csv").string(), spheres.str());
 
@@ -642,13 +767,16 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
           }
       }
     }
-  const double mastic_per_stone = volumes_mix.stone_volume_mm3 > 0 ? volumes_mix.mastic_volume_mm3 / volumes_mix.stone_volume_mm3 : 0.0;
+  const double mastic_per_stone =
+      volumes_mix.stone_volume_mm3 > 0 ? volumes_mix.mastic_volume_mm3 / volumes_mix.stone_volume_mm3 : 0.0;
   std::ostringstream profile;
   profile << "z_bottom_mm,z_top_mm,stone_fraction,air_voids\n";
   for (int k = 0; k < slices; ++k) {
-    const double f = total[static_cast<size_t>(k)] ? static_cast<double>(inside[static_cast<size_t>(k)]) / total[static_cast<size_t>(k)] : 0.0;
-    profile << csvNumber(k * h / slices / kMm) << ',' << csvNumber((k + 1) * h / slices / kMm) << ',' << csvNumber(f) << ','
-            << csvNumber(std::max(0.0, 1.0 - f * (1.0 + mastic_per_stone))) << '\n';
+    const double f = total[static_cast<size_t>(k)]
+                         ? static_cast<double>(inside[static_cast<size_t>(k)]) / total[static_cast<size_t>(k)]
+                         : 0.0;
+    profile << csvNumber(k * h / slices / kMm) << ',' << csvNumber((k + 1) * h / slices / kMm) << ','
+            << csvNumber(f) << ',' << csvNumber(std::max(0.0, 1.0 - f * (1.0 + mastic_per_stone))) << '\n';
   }
   clump::writeFileAtomically((out / "air_void_profile.csv").string(), profile.str());
 
@@ -670,15 +798,37 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   nlohmann::json summary;
   const CompactionRow& last = rows.back();
   summary["final_height_mm"] = last.height_mm;
+  summary["warnings"] = nlohmann::json::array();
+  if (last.air_voids < 0.0) {
+    // The fines are counted in the volumetrics but take no room in the model, so a coarse skeleton whose
+    // voids cannot hold them reports negative air voids: the real specimen would be taller.
+    const std::string warning =
+        "the mastic (fines below the cut-off and binder) needs more room than the voids of the modelled "
+        "stone "
+        "skeleton, so the air voids come out negative; lower cutoff_mm or model the fines' volume";
+    std::fprintf(stderr, "compact: warning: %s\n", warning.c_str());
+    summary["warnings"].push_back(warning);
+  }
   summary["air_voids"] = last.air_voids;
   summary["solid_fraction"] = last.solid_fraction;
+  {
+    const Core core = coreOf(mould_radius, 0.0, world.wall(platen_id).point.z(), core_band);
+    const double fraction = coreSolidFraction(world, core);
+    summary["core_solid_fraction"] =
+        std::isfinite(fraction) ? nlohmann::json(fraction) : nlohmann::json(nullptr);
+    summary["core"] = coreJson(core, fraction);
+    summary["core"]["wall_band_mm"] = core_band / kMm;
+    summary["settled"] = {{"top_mm", settled_top / kMm},
+                          {"core", coreJson(settled_core, settled_core_fraction)}};
+  }
   auto gmm_at = [&](int n) -> nlohmann::json {
     for (const auto& r : rows)
       if (r.gyration == n) return r.gmm_percent;
     return nullptr;
   };
   if (gyratory) {
-    summary["gmm_percent"] = {{"n_ini", gmm_at(proc.n_ini)}, {"n_des", gmm_at(proc.n_des)}, {"n_max", gmm_at(proc.n_max)}};
+    summary["gmm_percent"] = {
+        {"n_ini", gmm_at(proc.n_ini)}, {"n_des", gmm_at(proc.n_des)}, {"n_max", gmm_at(proc.n_max)}};
     summary["gyrations"] = {{"n_ini", proc.n_ini}, {"n_des", proc.n_des}, {"n_max", proc.n_max}};
   }
   summary["final_gmm_percent"] = last.gmm_percent;
@@ -691,14 +841,31 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   summary["spheres"] = sphere_count;
   nlohmann::json per_class = nlohmann::json::array();
   for (size_t c = 0; c < classes.size(); ++c)
-    per_class.push_back({{"lower_mm", classes[c].lower_mm}, {"upper_mm", classes[c].upper_mm}, {"stones", class_count[c]},
-                         {"mass_g", class_mass[c]}, {"target_mass_g", classes[c].mass_fraction * stone_mass_g},
+    per_class.push_back({{"lower_mm", classes[c].lower_mm},
+                         {"upper_mm", classes[c].upper_mm},
+                         {"stones", class_count[c]},
+                         {"mass_g", class_mass[c]},
+                         {"target_mass_g", classes[c].mass_fraction * stone_mass_g},
                          {"target_iou", classTargetIou(config, classes[c].upper_mm)}});
   summary["size_classes"] = per_class;
   summary["time_step_s"] = dt;
+  summary["stable_time_step_s"] = world.stableTimeStep();  // "auto" uses time_step_safety of it
   summary["settled_after_s"] = static_cast<double>(settled_at) * dt;
   summary["simulated_time_s"] = world.time();
-  summary["wall_time_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  summary["wall_time_s"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  {
+    // Per stage, so that benchmarks can time the compaction alone (per gyration).
+    auto seconds = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
+    summary["stage_wall_time_s"] = {{"preparation", seconds(wall_start, settle_start)},
+                                    {"settle", seconds(settle_start, compaction_start)},
+                                    {"compaction", seconds(compaction_start, compaction_end)},
+                                    {"outputs", seconds(compaction_end, std::chrono::steady_clock::now())}};
+    // Processor time of all threads: on a loaded machine it measures the work where wall time cannot.
+    auto cpu = [](std::clock_t a, std::clock_t b) { return static_cast<double>(b - a) / CLOCKS_PER_SEC; };
+    summary["stage_cpu_time_s"] = {{"settle", cpu(settle_cpu, compaction_cpu)},
+                                   {"compaction", cpu(compaction_cpu, compaction_end_cpu)}};
+  }
   summary["seed"] = config.seed;
   clump::writeFileAtomically((out / "summary.json").string(), summary.dump(2) + "\n");
   return rows;

@@ -3,6 +3,7 @@
 
 #include "json_reader.hpp"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -39,27 +40,66 @@ dem::MaterialDef parseStone(const JsonReader& r) {
   return m;
 }
 
+/// Keys of each mastic model; a key of the other model is an error that says which model it belongs to.
+const std::vector<std::string> kLinearMasticKeys = {"normal_stiffness", "shear_stiffness", "normal_damping",
+                                                    "shear_damping"};
+const std::vector<std::string> kBurgersMasticKeys = {"kn_maxwell", "cn_maxwell", "kn_kelvin", "cn_kelvin",
+                                                     "ks_maxwell", "cs_maxwell", "ks_kelvin", "cs_kelvin"};
+
 MasticConfig parseMastic(const JsonReader& r) {
   MasticConfig c;
+  dem::MasticDef& x = c.def;
   const std::string model = r.string("model", "none");
   if (model == "none")
-    c.model = MasticModel::None;
+    x.model = dem::MasticModel::None;
   else if (model == "linear")
-    c.model = MasticModel::Linear;
+    x.model = dem::MasticModel::Linear;
   else if (model == "burgers")
-    c.model = MasticModel::Burgers;
+    x.model = dem::MasticModel::Burgers;
   else
     r.fail("model", "must be \"none\", \"linear\" or \"burgers\"");
-  if (c.model != MasticModel::None)
-    r.fail("model", "the \"" + model + "\" mastic contact law is not implemented yet; use \"none\"");
-  c.normal_stiffness = r.positive("normal_stiffness", c.normal_stiffness);
-  c.shear_stiffness = r.positive("shear_stiffness", c.shear_stiffness);
-  c.maxwell_stiffness = r.positive("maxwell_stiffness", c.maxwell_stiffness);
-  c.maxwell_viscosity = r.positive("maxwell_viscosity", c.maxwell_viscosity);
-  c.kelvin_stiffness = r.positive("kelvin_stiffness", c.kelvin_stiffness);
-  c.kelvin_viscosity = r.positive("kelvin_viscosity", c.kelvin_viscosity);
-  c.shear_ratio = r.positive("shear_ratio", c.shear_ratio);
-  c.gap_mm = r.positive("gap_mm", c.gap_mm);
+  auto belongs = [&](const std::vector<std::string>& keys, const char* owner) {
+    for (const auto& key : keys)
+      if (r.value().contains(key))
+        r.fail(key, std::string("is a key of the \"") + owner + "\" mastic model, but the model is \"" +
+                        model + "\"");
+  };
+  if (x.model != dem::MasticModel::Linear) belongs(kLinearMasticKeys, "linear");
+  if (x.model != dem::MasticModel::Burgers) belongs(kBurgersMasticKeys, "burgers");
+  if (x.model == dem::MasticModel::None) {
+    if (r.has("gap_mm")) r.fail("gap_mm", "is not used when the model is \"none\"");
+    if (r.has("shear_ratio")) r.fail("shear_ratio", "is not used when the model is \"none\"");
+    r.rejectUnknownKeys();
+    return c;
+  }
+  auto positive = [&](const char* key, double fallback) {
+    const double v = r.positive(key, fallback);
+    if (!std::isfinite(v)) r.fail(key, "must be a finite number");
+    return v;
+  };
+  auto nonNegative = [&](const char* key, double fallback) {
+    const double v = r.number(key, fallback);
+    if (!(v >= 0.0) || !std::isfinite(v)) r.fail(key, "must be a finite number >= 0");
+    return v;
+  };
+  c.gap_mm = positive("gap_mm", c.gap_mm);
+  x.gap = c.gap_mm * 1e-3;
+  const double ratio = positive("shear_ratio", 0.5);
+  if (x.model == dem::MasticModel::Linear) {
+    x.normal_stiffness = positive("normal_stiffness", 2e4);
+    x.shear_stiffness = nonNegative("shear_stiffness", ratio * x.normal_stiffness);
+    x.normal_damping = nonNegative("normal_damping", 0.0);
+    x.shear_damping = nonNegative("shear_damping", ratio * x.normal_damping);
+  } else {
+    x.kn_maxwell = positive("kn_maxwell", 2e4);
+    x.cn_maxwell = positive("cn_maxwell", 50.0);
+    x.kn_kelvin = positive("kn_kelvin", 2e4);
+    x.cn_kelvin = positive("cn_kelvin", 5.0);
+    x.ks_maxwell = positive("ks_maxwell", ratio * x.kn_maxwell);
+    x.cs_maxwell = positive("cs_maxwell", ratio * x.cn_maxwell);
+    x.ks_kelvin = positive("ks_kelvin", ratio * x.kn_kelvin);
+    x.cs_kelvin = positive("cs_kelvin", ratio * x.cn_kelvin);
+  }
   r.rejectUnknownKeys();
   return c;
 }
@@ -71,8 +111,14 @@ ProcedureConfig parseProcedure(const JsonReader& r) {
     p.type = ProcedureType::Gyratory;
   else if (type == "static")
     p.type = ProcedureType::Static;
+  else if (type == "settle")
+    p.type = ProcedureType::Settle;
   else
-    r.fail("type", "must be \"gyratory\" or \"static\"");
+    r.fail("type", "must be \"gyratory\", \"static\" or \"settle\"");
+  if (p.type == ProcedureType::Settle) {
+    r.rejectUnknownKeys();  // nothing to set: the poured specimen is the result
+    return p;
+  }
   p.pressure_kpa = r.positive("pressure_kpa", p.pressure_kpa);
   if (p.type == ProcedureType::Gyratory) {
     const double g = r.number("gyrations", p.gyrations);
@@ -95,7 +141,8 @@ ProcedureConfig parseProcedure(const JsonReader& r) {
 
 }  // namespace
 
-MixtureConfig parseMixture(const std::string& json_text, const std::string& file, const std::string& base_dir) {
+MixtureConfig parseMixture(const std::string& json_text, const std::string& file,
+                           const std::string& base_dir) {
   nlohmann::json root;
   try {
     root = nlohmann::json::parse(json_text);
@@ -133,7 +180,8 @@ MixtureConfig parseMixture(const std::string& json_text, const std::string& file
   mould.rejectUnknownKeys();
   // A stone must fit the mould with room to move: its largest size below half the diameter.
   if (c.gradation.sieves_mm.front() > 0.5 * c.mould_diameter_mm)
-    mould.fail("diameter_mm", "mould too small for the largest stone (" + std::to_string(c.gradation.sieves_mm.front()) +
+    mould.fail("diameter_mm", "mould too small for the largest stone (" +
+                                  std::to_string(c.gradation.sieves_mm.front()) +
                                   " mm needs a mould of at least twice that)");
 
   const JsonReader specimen = r.object("specimen");
@@ -188,7 +236,8 @@ MixtureConfig parseMixture(const std::string& json_text, const std::string& file
   }
   if (r.has("seed")) {
     const double s = r.number("seed");
-    if (!(s >= 0.0 && s == static_cast<double>(static_cast<std::uint64_t>(s)))) r.fail("seed", "must be a whole number >= 0");
+    if (!(s >= 0.0 && s == static_cast<double>(static_cast<std::uint64_t>(s))))
+      r.fail("seed", "must be a whole number >= 0");
     c.seed = static_cast<std::uint64_t>(s);
   }
   r.rejectUnknownKeys();

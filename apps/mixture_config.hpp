@@ -14,18 +14,14 @@
 
 namespace clumpkit::app {
 
-enum class MasticModel { None, Linear, Burgers };
-enum class ProcedureType { Gyratory, Static };
+/// Settle: the poured specimen only (no platen load), e.g. to measure a loose packing.
+enum class ProcedureType { Gyratory, Static, Settle };
 
+/// The "mastic" object: a bond between stones closer than gap_mm (normal and shear), linear or Burger's
+/// (see dem::MasticDef). Constants are per member-sphere pair, N/m and N s/m.
 struct MasticConfig {
-  MasticModel model = MasticModel::None;
-  // Linear: a spring-dashpot bond between stones closer than `gap_mm` (normal and shear).
-  double normal_stiffness = 2e4, shear_stiffness = 1e4;  ///< N/m
-  // Burger's: Maxwell (k_m, c_m) and Kelvin (k_k, c_k) in series, normal and shear.
-  double maxwell_stiffness = 2e4, maxwell_viscosity = 50.0;  ///< N/m, N s/m
-  double kelvin_stiffness = 2e4, kelvin_viscosity = 5.0;
-  double shear_ratio = 0.5;  ///< shear parameters = ratio x normal ones
-  double gap_mm = 0.5;       ///< mastic film acts between stones closer than this
+  dem::MasticDef def;  ///< SI (def.gap in m); model None = no bond
+  double gap_mm = 0.5;
 };
 
 struct ProcedureConfig {
@@ -33,7 +29,7 @@ struct ProcedureConfig {
   int gyrations = 100;
   double pressure_kpa = 600.0;
   double angle_deg = 1.25;
-  double period_s = 0.05;  ///< one gyration; fast by default (see README)
+  double period_s = 0.05;               ///< one gyration; fast by default (see README)
   double ramp_s = 0.05, hold_s = 0.05;  ///< static: ramp to the pressure, then hold
   int load_steps = 50;                  ///< static: rows in compaction.csv
   int n_ini = 8, n_des = 100, n_max = 160;
@@ -64,7 +60,7 @@ struct MixtureConfig {
   ProcedureConfig procedure;
   VolumetricsConfig volumetrics;
   FidelityConfig fidelity;
-  double time_step = 0.0;          ///< s; 0 = auto
+  double time_step = 0.0;               ///< s; 0 = auto
   double settle_kinetic_energy = 1e-6;  ///< J per stone: settling stops below this mean kinetic energy
   double settle_max_s = 1.0;
   bool vtu = true;
@@ -73,6 +69,7 @@ struct MixtureConfig {
 
 /// Reads and validates a mixture file; relative paths are resolved against the file's folder.
 MixtureConfig loadMixture(const std::string& path);
-MixtureConfig parseMixture(const std::string& json_text, const std::string& file, const std::string& base_dir);
+MixtureConfig parseMixture(const std::string& json_text, const std::string& file,
+                           const std::string& base_dir);
 
 }  // namespace clumpkit::app

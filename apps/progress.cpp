@@ -45,9 +45,18 @@ void Progress::update(std::int64_t done, const std::string& extra) {
   const double elapsed = elapsedSeconds();
   const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
   const double left = rate > 0 ? static_cast<double>(total_ - done) / rate : -1.0;
-  std::fprintf(stderr, "%s[%s] %lld/%lld %s  %.3g %s/s  left %s  %s%s", is_terminal_ ? "\r\033[K" : "",
+  // Slow stages (a gyration of a large specimen takes minutes) read better as time per unit.
+  char rate_text[64];
+  if (rate > 0.0 && rate < 1.0) {
+    std::string one = unit_;
+    if (one.size() > 1 && one.back() == 's') one.pop_back();
+    std::snprintf(rate_text, sizeof rate_text, "%s per %s", formatDuration(1.0 / rate).c_str(), one.c_str());
+  } else {
+    std::snprintf(rate_text, sizeof rate_text, "%.3g %s/s", rate, unit_.c_str());
+  }
+  std::fprintf(stderr, "%s[%s] %lld/%lld %s  %s  left %s  %s%s", is_terminal_ ? "\r\033[K" : "",
                stage_.c_str(), static_cast<long long>(done), static_cast<long long>(total_), unit_.c_str(),
-               rate, unit_.c_str(), formatDuration(left).c_str(), extra.c_str(), is_terminal_ ? "" : "\n");
+               rate_text, formatDuration(left).c_str(), extra.c_str(), is_terminal_ ? "" : "\n");
   std::fflush(stderr);
 }
 

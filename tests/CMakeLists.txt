@@ -20,7 +20,11 @@ function(clumpkit_add_suite name dir)
     CLUMPKIT_BINARY_DIR="${PROJECT_BINARY_DIR}"
     CLUMPKIT_EXE="$<TARGET_FILE:clumpkit>")
   clumpkit_target_defaults(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  # Tests named Slow* (known-answer runs of whole specimens) take minutes under a sanitizer: they carry
+  # the label "slow" so that such a run can leave them out (ctest -LE slow); on a loaded machine their ~30 s
+  # of processor time took 10-15 min of wall time, hence the longer timeout.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-*.Slow*" PROPERTIES TIMEOUT 900)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "*.Slow*" PROPERTIES TIMEOUT 2400 LABELS slow)
 endfunction()
 
 clumpkit_add_suite(test_clump clump clumpkit::clump)

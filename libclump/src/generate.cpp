@@ -70,7 +70,8 @@ void validate(const GenerateOptions& o) {
 
 struct Evaluation {
   Spheres spheres;  // mesh frame
-  Metrics metrics;
+  Metrics metrics;  // only iou (and n_spheres) until `full`
+  bool full = false;
   bool meets = false;
 };
 
@@ -105,14 +106,27 @@ GenerateResult generate(const Mesh& mesh, const MassProperties& mesh_mass, const
   const double target_hausdorff = options.target_hausdorff * mesh_mass.d_eq;
   if (target_iou <= 0 && target_hausdorff <= 0) target_iou = kDefaultTargetIou;
 
+  // With an IoU target alone the search needs only the IoU, which iouLocal() gives bit-identical to
+  // measure() at a fraction of its cost (no surface distances, no union mass properties); the full
+  // measurement is made once, for the clump returned.
   std::map<int, Evaluation> evaluated;
-  auto evaluate = [&](int n) -> const Evaluation& {
+  auto complete = [&](Evaluation& e) {
+    if (e.full) return;
+    e.metrics = detail::measureLocal(local, sdf, mesh_mass, e.spheres, MeasureOptions{}, threads);
+    e.full = true;
+  };
+  auto evaluate = [&](int n) -> Evaluation& {
     auto it = evaluated.find(n);
     if (it != evaluated.end()) return it->second;
     Evaluation e;
     e.spheres = source->make(n);
     for (Sphere& s : e.spheres) s.center += local.origin;
-    e.metrics = detail::measureLocal(local, sdf, mesh_mass, e.spheres, MeasureOptions{}, threads);
+    if (target_hausdorff > 0) {
+      complete(e);
+    } else {
+      e.metrics.iou = detail::iouLocal(local, e.spheres, MeasureOptions{}, threads);
+      e.metrics.n_spheres = static_cast<int>(e.spheres.size());
+    }
     e.meets = !e.spheres.empty() && (target_iou <= 0 || e.metrics.iou >= target_iou) &&
               (target_hausdorff <= 0 || e.metrics.hausdorff <= target_hausdorff);
     return evaluated.emplace(n, std::move(e)).first->second;
@@ -155,14 +169,16 @@ GenerateResult generate(const Mesh& mesh, const MassProperties& mesh_mass, const
   }
 
   GenerateResult result;
-  const Evaluation* chosen = nullptr;
+  Evaluation* chosen = nullptr;
   if (hi > 0) {
     chosen = &evaluate(hi);
+    complete(*chosen);
   } else {
     // No count met every target: return the best IoU seen (normally the largest clump) and say so.
     if (available > 0) evaluate(available);
-    for (const auto& [n, e] : evaluated)
+    for (auto& [n, e] : evaluated)
       if (!e.spheres.empty() && (!chosen || e.metrics.iou > chosen->metrics.iou)) chosen = &e;
+    if (chosen) complete(*chosen);
     result.reached_max_spheres = available >= cap;
     std::ostringstream w;
     if (chosen) {

@@ -82,6 +82,47 @@ bool exposed(const Eigen::Vector3d& q, const Spheres& spheres, int skip_a, int s
   return true;
 }
 
+// Distance from p to the nearest point of the crease circle (centre mid, unit normal nrm, radius rho) of
+// spheres a and b that no other sphere buries; +inf when all of it is buried. Along the circle the distance
+// to p grows with the angle from p's own direction, so the nearest exposed point is at that direction or at
+// an end of a buried arc (a triple junction); testing only p's own direction overstates the distance
+// whenever a third sphere buries it.
+double nearestExposedOnCircle(const Eigen::Vector3d& p, const Eigen::Vector3d& mid,
+                              const Eigen::Vector3d& nrm, double rho, const Spheres& spheres, size_t a,
+                              size_t b) {
+  const Eigen::Vector3d w = (p - mid) - (p - mid).dot(nrm) * nrm;
+  const Eigen::Vector3d e1 = w.norm() > 1e-300 ? Eigen::Vector3d(w.normalized()) : nrm.unitOrthogonal();
+  const Eigen::Vector3d e2 = nrm.cross(e1);
+  // Buried arcs as (centre angle, half width), angles from e1 (p's direction).
+  std::vector<std::pair<double, double>> arcs;
+  for (size_t k = 0; k < spheres.size(); ++k) {
+    if (k == a || k == b) continue;
+    const Eigen::Vector3d m = mid - spheres[k].center;
+    const double ca = m.dot(e1), cb = m.dot(e2);
+    // |m + rho u(theta)|^2 < r^2  <=>  A cos(theta - phi) < C
+    const double A = 2 * rho * std::hypot(ca, cb);
+    const double C = spheres[k].radius * spheres[k].radius * (1.0 - 1e-10) - m.squaredNorm() - rho * rho;
+    if (C <= -A) continue;
+    if (C >= A) return std::numeric_limits<double>::infinity();
+    arcs.emplace_back(std::atan2(cb, ca) + M_PI, M_PI - std::acos(C / A));
+  }
+  auto wrapped = [](double x) { return std::abs(std::remainder(x, 2 * M_PI)); };
+  auto isExposed = [&](double theta) {
+    for (const auto& [centre, half] : arcs)
+      if (wrapped(theta - centre) < half - 1e-12) return false;
+    return true;
+  };
+  auto distanceAt = [&](double theta) {
+    return (p - (mid + rho * (std::cos(theta) * e1 + std::sin(theta) * e2))).norm();
+  };
+  if (isExposed(0.0)) return distanceAt(0.0);
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& [centre, half] : arcs)
+    for (double theta : {centre - half, centre + half})
+      if (isExposed(theta)) best = std::min(best, distanceAt(theta));
+  return best;
+}
+
 }  // namespace
 
 MassProperties unionMassProperties(const Spheres& spheres, int grid) {
@@ -205,11 +246,7 @@ double distanceToUnionSurface(const Eigen::Vector3d& p, const Spheres& spheres) 
       const double t = (d * d + sa.radius * sa.radius - sb.radius * sb.radius) / (2 * d);
       const double rho = std::sqrt(std::max(0.0, sa.radius * sa.radius - t * t));
       const Eigen::Vector3d mid = sa.center + t * nrm;
-      Eigen::Vector3d w = (p - mid) - (p - mid).dot(nrm) * nrm;
-      if (w.norm() < 1e-300) w = nrm.unitOrthogonal();
-      const Eigen::Vector3d x = mid + rho * w.normalized();
-      const double dist = (p - x).norm();
-      if (dist < best && exposed(x, spheres, static_cast<int>(a), static_cast<int>(b))) best = dist;
+      best = std::min(best, nearestExposedOnCircle(p, mid, nrm, rho, spheres, a, b));
     }
   }
   if (!std::isfinite(best)) {  // nearest point at a triple junction: fall back to the sphere bound
@@ -218,28 +255,14 @@ double distanceToUnionSurface(const Eigen::Vector3d& p, const Spheres& spheres) 
   return best;
 }
 
-Metrics measureLocal(const LocalMesh& local, const SignedDistance& sdf, const MassProperties& mesh_mass,
-                     const Spheres& spheres_in, const MeasureOptions& options, int threads) {
-  threads = threadCount(threads);
-  Metrics m;
-  m.d_eq = mesh_mass.d_eq;
-  m.n_spheres = static_cast<int>(spheres_in.size());
-  if (spheres_in.empty()) {
-    m.hausdorff = m.mean_distance = std::numeric_limits<double>::infinity();
-    m.inertia_error = 1.0;
-    return m;
-  }
-  m.min_radius = std::numeric_limits<double>::infinity();
-  Spheres spheres = spheres_in;
-  for (Sphere& s : spheres) {
-    s.center -= local.origin;
-    m.min_radius = std::min(m.min_radius, s.radius);
-  }
-  Rng rng(options.seed);
+namespace {
 
-  // Volumes: IoU on z-lines over the bounding box of mesh and spheres, in a seeded random rotation of the
-  // frame with a seeded offset, so that no face or grid of the input lines up with the lines (an aligned
-  // box would otherwise bias the footprint by up to half a line spacing per side).
+// IoU on z-lines over the bounding box of mesh and spheres (local coordinates), in a seeded random rotation
+// of the frame with a seeded offset, so that no face or grid of the input lines up with the lines (an aligned
+// box would otherwise bias the footprint by up to half a line spacing per side). Draws from `rng` in a fixed
+// order, so measureLocal() and iouLocal() give bit-identical IoU.
+double overlapIou(const LocalMesh& local, const Spheres& spheres, const MeasureOptions& options, int threads,
+                  Rng& rng) {
   const Eigen::Matrix3d rotation = randomRotation(rng);
   LocalMesh turned;
   turned.V = local.V * rotation.transpose();
@@ -282,7 +305,44 @@ Metrics measureLocal(const LocalMesh& local, const SignedDistance& sdf, const Ma
   for (const auto& row : per_row)
     for (int k = 0; k < 3; ++k) vol[k] += row[k];
   const double union_or = vol[0] + vol[1] - vol[2];
-  m.iou = union_or > 0 ? vol[2] / union_or : 0.0;
+  return union_or > 0 ? vol[2] / union_or : 0.0;
+}
+
+Spheres toLocal(const LocalMesh& local, const Spheres& spheres_in, double* min_radius) {
+  Spheres spheres = spheres_in;
+  *min_radius = std::numeric_limits<double>::infinity();
+  for (Sphere& s : spheres) {
+    s.center -= local.origin;
+    *min_radius = std::min(*min_radius, s.radius);
+  }
+  return spheres;
+}
+
+}  // namespace
+
+double iouLocal(const LocalMesh& local, const Spheres& spheres_in, const MeasureOptions& options,
+                int threads) {
+  if (spheres_in.empty()) return 0.0;
+  double min_radius = 0;
+  const Spheres spheres = toLocal(local, spheres_in, &min_radius);
+  Rng rng(options.seed);
+  return overlapIou(local, spheres, options, threadCount(threads), rng);
+}
+
+Metrics measureLocal(const LocalMesh& local, const SignedDistance& sdf, const MassProperties& mesh_mass,
+                     const Spheres& spheres_in, const MeasureOptions& options, int threads) {
+  threads = threadCount(threads);
+  Metrics m;
+  m.d_eq = mesh_mass.d_eq;
+  m.n_spheres = static_cast<int>(spheres_in.size());
+  if (spheres_in.empty()) {
+    m.hausdorff = m.mean_distance = std::numeric_limits<double>::infinity();
+    m.inertia_error = 1.0;
+    return m;
+  }
+  const Spheres spheres = toLocal(local, spheres_in, &m.min_radius);
+  Rng rng(options.seed);
+  m.iou = overlapIou(local, spheres, options, threads, rng);
 
   // The union's own mass properties against the mesh's exact ones.
   m.union_mass = unionMassProperties(spheres_in, 128);

@@ -23,6 +23,10 @@ Metrics measureWithThreads(const Mesh& mesh, const MassProperties& mesh_mass, co
 Metrics measureLocal(const LocalMesh& local, const SignedDistance& sdf, const MassProperties& mesh_mass,
                      const Spheres& spheres, const MeasureOptions& options, int threads);
 
+/// measureLocal()'s IoU alone (bit-identical to it, same options), without the surface distances and the
+/// union's mass properties: the generators' search screens many candidate clumps with it.
+double iouLocal(const LocalMesh& local, const Spheres& spheres, const MeasureOptions& options, int threads);
+
 /// Distance from p to the boundary of the union of the spheres (centres in the same frame as p).
 double distanceToUnionSurface(const Eigen::Vector3d& p, const Spheres& spheres);
 

@@ -53,6 +53,16 @@ void World::Impl::saveActiveContacts() {
     old_wshear.push_back(any_friction ? wpair_shear[p] : Vec3::Zero());
     old_wroll.push_back(any_rolling ? wpair_roll[p] : Vec3::Zero());
   }
+  old_bi.clear();
+  old_bj.clear();
+  old_bstate.clear();
+  if (any_mastic)
+    for (size_t p = 0; p < pair_live.size(); ++p) {
+      if (!pair_live[p]) continue;
+      old_bi.push_back(pair_i[p]);
+      old_bj.push_back(pair_j[p]);
+      old_bstate.push_back(pair_mastic[p]);
+    }
 }
 
 void World::Impl::rebuildNeighbours() {
@@ -79,7 +89,9 @@ void World::Impl::rebuildNeighbours() {
     cell_radius = std::max(r[static_cast<size_t>(ns / 2)], max_radius / 6.0);
     if (max_radius <= 1.5 * cell_radius) cell_radius = max_radius;
   }
-  double h = std::max(2.0 * cell_radius + skin, 1e-300);
+  // Mastic bonds reach across a gap, so pairs are listed that much further apart (pad = skin without).
+  const double pad = skin + mastic_range;
+  double h = std::max(2.0 * cell_radius + pad, 1e-300);
   const Vec3 ext = hi - lo;
   int nx, ny, nz;
   const double max_cells = 2.0 * ns + 1024.0;
@@ -134,7 +146,7 @@ void World::Impl::rebuildNeighbours() {
       const int ci = sph_clump[i];
       const int cell = sphere_cell[i];
       const int cx = cell % nx, cy = (cell / nx) % ny, cz = cell / (nx * ny);
-      const int reach = std::max(1, static_cast<int>(std::ceil((2.0 * ri + skin) / h)));
+      const int reach = std::max(1, static_cast<int>(std::ceil((2.0 * ri + pad) / h)));
       const size_t begin = out.size();
       for (int z = std::max(0, cz - reach); z <= std::min(nz - 1, cz + reach); ++z)
         for (int y = std::max(0, cy - reach); y <= std::min(ny - 1, cy + reach); ++y) {
@@ -144,7 +156,7 @@ void World::Impl::rebuildNeighbours() {
           for (int k = c0; k < c1; ++k) {
             const int j = cell_items[k];
             if (sph_clump[j] == ci || !owns(i, j, sph_rad)) continue;
-            const double cut = ri + sph_rad[j] + skin;
+            const double cut = ri + sph_rad[j] + pad;
             if ((sph_pos[j] - xi).squaredNorm() < cut * cut) out.push_back(j);
           }
         }
@@ -216,7 +228,12 @@ void World::Impl::rebuildNeighbours() {
     pair_roll_torque.resize(static_cast<size_t>(np));
     wpair_roll_torque.resize(static_cast<size_t>(nwp));
   }
+  if (any_mastic) {
+    pair_mastic.assign(static_cast<size_t>(np), MasticState{});
+    pair_live.assign(static_cast<size_t>(np), 0);
+  }
   const int nold = static_cast<int>(old_i.size());
+  const int nbold = static_cast<int>(old_bi.size());
   const int nwold = static_cast<int>(old_ws.size());
   parallelFor(ns, threads, [&](int s) {
     if (owner_start[s] < owner_start[s + 1] && nold > 0) {
@@ -227,6 +244,17 @@ void World::Impl::rebuildNeighbours() {
           pair_active[p] = 1;
           if (any_friction) pair_shear[p] = old_shear[k];
           if (any_rolling) pair_roll[p] = old_roll[k];
+          ++k;
+        }
+      }
+    }
+    if (any_mastic && owner_start[s] < owner_start[s + 1] && nbold > 0) {
+      int k = static_cast<int>(std::lower_bound(old_bi.begin(), old_bi.end(), s) - old_bi.begin());
+      for (int p = owner_start[s]; p < owner_start[s + 1] && k < nbold && old_bi[k] == s; ++p) {
+        while (k < nbold && old_bi[k] == s && old_bj[k] < pair_j[p]) ++k;
+        if (k < nbold && old_bi[k] == s && old_bj[k] == pair_j[p]) {
+          pair_live[p] = 1;
+          pair_mastic[p] = old_bstate[k];
           ++k;
         }
       }
@@ -247,6 +275,9 @@ void World::Impl::rebuildNeighbours() {
   // Pairs carried over as active but not evaluated yet hold no force.
   for (int p = 0; p < np; ++p)
     if (pair_active[p]) pair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero(), 0.0};
+  if (any_mastic)
+    for (int p = 0; p < np; ++p)
+      if (pair_live[p]) pair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero(), 0.0};
   for (int p = 0; p < nwp; ++p)
     if (wpair_active[p]) wpair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero(), 0.0};
 

@@ -98,6 +98,24 @@ void World::saveCheckpoint(std::ostream& out) const {
     putVec(out, m.any_friction ? m.wpair_shear[p] : Vec3::Zero());
     putVec(out, m.any_rolling ? m.wpair_roll[p] : Vec3::Zero());
   }
+  if (m.any_mastic) {
+    // Mastic scenes only (a scene without mastic keeps the format): the bond state of every pair in force.
+    put(out, m.dissipated_mastic);
+    std::int64_t nlive = 0;
+    for (auto a : m.pair_live) nlive += a;
+    put(out, nlive);
+    for (size_t p = 0; p < m.pair_i.size(); ++p) {
+      if (!m.pair_live[p]) continue;
+      const MasticState& st = m.pair_mastic[p];
+      put<std::int32_t>(out, m.pair_i[p]);
+      put<std::int32_t>(out, m.pair_j[p]);
+      put(out, st.fn);
+      put(out, st.un_kelvin);
+      put(out, st.un_dashpot);
+      putVec(out, st.fs);
+      putVec(out, st.us_kelvin);
+    }
+  }
   out.write(kEnd, sizeof(kEnd));
   if (!out) throw Error("checkpoint: write failed");
 }
@@ -178,12 +196,39 @@ void World::loadCheckpoint(std::istream& in) {
     wsh[p] = r.vec();
     wro[p] = r.vec();
   }
+  bool mastic = false;
+  for (const auto& mat : m.materials) mastic |= mat.mastic.model != MasticModel::None;
+  double diss_m = 0.0;
+  std::vector<int> bi, bj;
+  std::vector<MasticState> bstate;
+  if (mastic) {
+    diss_m = r.get<double>();
+    const auto nb = r.get<std::int64_t>();
+    if (nb < 0 || nb > static_cast<std::int64_t>(m.numSpheres()) * 64)
+      throw Error("checkpoint: bad mastic bond count");
+    bi.resize(static_cast<size_t>(nb));
+    bj.resize(static_cast<size_t>(nb));
+    bstate.resize(static_cast<size_t>(nb));
+    for (std::int64_t p = 0; p < nb; ++p) {
+      bi[p] = r.get<std::int32_t>();
+      bj[p] = r.get<std::int32_t>();
+      if (bi[p] < 0 || bi[p] >= m.numSpheres() || bj[p] < 0 || bj[p] >= m.numSpheres())
+        throw Error("checkpoint: mastic bond names a sphere that does not exist");
+      MasticState& st = bstate[p];
+      st.fn = r.get<double>();
+      st.un_kelvin = r.get<double>();
+      st.un_dashpot = r.get<double>();
+      st.fs = r.vec();
+      st.us_kelvin = r.vec();
+    }
+  }
   char end[8];
   in.read(end, sizeof(end));
   if (!in || std::memcmp(end, kEnd, sizeof(kEnd)) != 0) throw Error("checkpoint: truncated (no end marker)");
 
   if (!m.prepared) m.prepare();
   m.dt = dt;
+  m.updateMasticCoefficients();
   m.step = step;
   m.time = static_cast<double>(step) * dt;
   m.dissipated_damping = diss_d;
@@ -206,12 +251,17 @@ void World::loadCheckpoint(std::istream& in) {
   m.old_ww = std::move(ww);
   m.old_wshear = std::move(wsh);
   m.old_wroll = std::move(wro);
+  m.dissipated_mastic = diss_m;
+  m.old_bi = std::move(bi);
+  m.old_bj = std::move(bj);
+  m.old_bstate = std::move(bstate);
   m.pair_i.clear();
   m.pair_j.clear();
   m.pair_active.clear();
   m.wpair_s.clear();
   m.wpair_w.clear();
   m.wpair_active.clear();
+  m.pair_live.clear();
   m.dirty = true;
   m.updateSpheres();
   m.rebuildNeighbours();
@@ -222,6 +272,9 @@ void World::loadCheckpoint(std::istream& in) {
       m.pair_force[p].half_overlap =
           0.5 * std::max(0.0, m.sph_rad[i] + m.sph_rad[j] - (m.sph_pos[j] - m.sph_pos[i]).norm());
     }
+  m.old_bi.clear();
+  m.old_bj.clear();
+  m.old_bstate.clear();
 }
 
 }  // namespace clumpkit::dem

@@ -67,6 +67,20 @@ EnergyReport World::energy() const {
     r.angular_momentum += m.pos[c].cross(m.mass[c] * v) + m.ang_mom[c];
   }
   r.elastic = m.any_hertz ? elasticEnergy<HertzLaw>(m) : elasticEnergy<LinearLaw>(m);
+  if (m.any_mastic) {
+    const int nmat = static_cast<int>(m.materials.size());
+    for (size_t p = 0; p < m.pair_i.size(); ++p) {
+      if (!m.pair_live[p]) continue;
+      const int i = m.pair_i[p], j = m.pair_j[p];
+      const PairParams& pp =
+          m.pair_params[m.clump_material[m.sph_clump[i]] * nmat + m.clump_material[m.sph_clump[j]]];
+      if (pp.mastic == MasticModel::None) continue;
+      const double gap = (m.sph_pos[j] - m.sph_pos[i]).norm() - m.sph_rad[i] - m.sph_rad[j];
+      r.mastic_elastic += masticEnergy(pp, m.pair_mastic[p], std::max(0.0, pp.mastic_gap - gap));
+    }
+    r.elastic += r.mastic_elastic;
+    r.mastic_dissipated = m.dissipated_mastic;
+  }
   r.dissipated_damping = m.dissipated_damping;
   r.dissipated_friction = m.dissipated_friction;
   for (const auto& w : m.walls) r.wall_work += w.work;
@@ -119,14 +133,21 @@ double World::Impl::criticalTimeStep() const {
   const size_t nm = materials.size();
   if (nm == 0) return best;
   const bool hertz = materials.front().contact == ContactLaw::Hertz;
-  std::vector<double> kmax(nm, 0.0), zmax(nm, 0.0);
+  std::vector<double> kmax(nm, 0.0), zmax(nm, 0.0), kmastic(nm, 0.0);
   for (size_t a = 0; a < nm; ++a)
     for (size_t b = 0; b < nm; ++b) {
       const auto& ma = materials[a];
       const auto& mb = materials[b];
-      kmax[a] = std::max({kmax[a], harmonicMean(ma.normal_stiffness, mb.normal_stiffness),
-                          harmonicMean(ma.tangential_stiffness, mb.tangential_stiffness)});
+      const double kstone = std::max(harmonicMean(ma.normal_stiffness, mb.normal_stiffness),
+                                     harmonicMean(ma.tangential_stiffness, mb.tangential_stiffness));
+      kmax[a] = std::max(kmax[a], kstone);
       zmax[a] = std::max(zmax[a], dampingRatio(std::min(ma.restitution, mb.restitution)));
+      // A mastic bond acts in parallel with the stone contact; Burger's answers at once with K_m.
+      const double km = masticStiffness(ma, mb);
+      if (km > 0.0) {
+        kmastic[a] = std::max(kmastic[a], km);
+        if (!hertz) kmax[a] = std::max(kmax[a], kstone + km);
+      }
     }
   for (int c = 0; c < numClumps(); ++c) {
     const ShapeData& shape = shapes[static_cast<size_t>(clump_shape[c])];
@@ -138,6 +159,8 @@ double World::Impl::criticalTimeStep() const {
       for (int k = 0; k < shape.count; ++k)
         rmin = std::min(rmin, shape_radius[static_cast<size_t>(shape.first + k)]);
       best = std::min(best, kPi * rmin * std::sqrt(rho / g) / (0.1631 * mat.poisson_ratio + 0.8766));
+      const double km = kmastic[static_cast<size_t>(clump_material[c])];
+      if (km > 0.0) best = std::min(best, 2.0 * std::sqrt(mass[c] / (shape.count * km)));
       continue;
     }
     const double k = kmax[static_cast<size_t>(clump_material[c])];

@@ -15,13 +15,17 @@
 namespace clumpkit::dem {
 namespace {
 
-/// cos(phi/2), sin(phi/2); a short series for the small angles of a time step, exact to round-off.
+/// cos(phi/2), sin(phi/2); a short series for the small angles of a time step, exact to round-off (the
+/// first omitted terms are below 2e-18 relative for |phi/2| < 0.03). Horner form with the coefficients
+/// as constants: a chain of divisions here was ~30% of a dense-bed step (5 calls per clump per step).
 inline void halfAngle(double phi, double& c, double& s) {
   const double x = 0.5 * phi;
   if (std::abs(x) < 0.03) {
+    constexpr double s3 = -1.0 / 6.0, s5 = 1.0 / 120.0, s7 = -1.0 / 5040.0;
+    constexpr double c2 = -0.5, c4 = 1.0 / 24.0, c6 = -1.0 / 720.0, c8 = 1.0 / 40320.0;
     const double x2 = x * x;
-    s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0)));
-    c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)));
+    s = x + x * x2 * (s3 + x2 * (s5 + x2 * s7));
+    c = 1.0 + x2 * (c2 + x2 * (c4 + x2 * (c6 + x2 * c8)));
   } else {
     s = std::sin(x);
     c = std::cos(x);
@@ -33,11 +37,16 @@ inline void halfAngle(double phi, double& c, double& s) {
 inline void rotateAboutBodyAxis(int k, double phi, Quat& q, Vec3& lb) {
   double c, s;
   halfAngle(phi, c, s);
-  Quat r(c, 0.0, 0.0, 0.0);
-  r.vec()(k) = s;
-  q = q * r;
-  const double cp = c * c - s * s, sp = 2.0 * s * c;
   const int i = (k + 1) % 3, j = (k + 2) % 3;
+  // q * (c, s e_k) written out: the general product's other terms are exact zeros, so this gives the same
+  // bits at half the multiplications (the splitting does five of these per clump and step).
+  const double qw = q.w();
+  const Vec3 v = q.vec();
+  q.w() = qw * c - v(k) * s;
+  q.vec()(k) = qw * s + v(k) * c;
+  q.vec()(i) = v(i) * c + v(j) * s;
+  q.vec()(j) = v(j) * c - v(i) * s;
+  const double cp = c * c - s * s, sp = 2.0 * s * c;
   const double li = lb(i), lj = lb(j);
   lb(i) = cp * li + sp * lj;
   lb(j) = -sp * li + cp * lj;

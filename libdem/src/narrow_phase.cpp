@@ -106,7 +106,75 @@ inline Contact resolve(const PairParams& pp, double overlap, const Vec3& n, cons
   return out;
 }
 
-template <class Law, bool kFriction, bool kRolling, bool kDamping>
+/// Carries a shear vector of a lasting bond into the new tangent plane, keeping its length, and turns it
+/// with the pair's mean spin about the normal (as for the friction spring).
+inline void carryShear(Vec3& v, const Vec3& n, const Vec3& wsum, double dt) {
+  const double len2 = v.squaredNorm();
+  if (!(len2 > 0.0)) return;
+  v -= v.dot(n) * n;
+  v -= (0.5 * dt * wsum.dot(n)) * n.cross(v);
+  const double new2 = v.squaredNorm();
+  if (new2 > 0.0) v *= std::sqrt(len2 / new2);
+}
+
+}  // namespace
+
+/// Energy held by the springs of a mastic bond at film compression un, J.
+double masticEnergy(const PairParams& pp, const MasticState& st, double un) {
+  if (pp.mastic == MasticModel::Linear) {
+    double e = 0.5 * pp.mkn * un * un;
+    if (pp.mks > 0.0) e += 0.5 * st.fs.squaredNorm() / pp.mks;
+    return e;
+  }
+  if (pp.mastic == MasticModel::Burgers) {
+    const BurgersCoef &bn = pp.burgers_n, &bs = pp.burgers_s;
+    return 0.5 * st.fn * st.fn / bn.km + 0.5 * bn.kk * st.un_kelvin * st.un_kelvin +
+           0.5 * st.fs.squaredNorm() / bs.km + 0.5 * bs.kk * st.us_kelvin.squaredNorm();
+  }
+  return 0.0;
+}
+
+namespace {
+
+/// Mastic bond force on the first body for a surface gap `gap` (< pp.mastic_gap; negative when the
+/// spheres overlap), advancing the bond state by one step. n, vrel, wsum as in resolve().
+inline Vec3 masticForce(const PairParams& pp, double gap, const Vec3& n, const Vec3& vrel, const Vec3& wsum,
+                        double dt, MasticState& st, BlockTotals& tot) {
+  const double vn = vrel.dot(n);
+  const Vec3 vt = vrel - vn * n;
+  const double un = pp.mastic_gap - gap;  // film compression
+  carryShear(st.fs, n, wsum, dt);
+  if (pp.mastic == MasticModel::Linear) {
+    st.fn = pp.mkn * un;
+    st.fs += (pp.mks * dt) * vt;
+    tot.dissipated_mastic += (pp.mcn * vn * vn + pp.mcs * vt.squaredNorm()) * dt;
+    return -(st.fn + pp.mcn * vn) * n - st.fs - pp.mcs * vt;
+  }
+  // Burger's, normal: the total displacement is known (un), so the element is solved in closed form.
+  const BurgersCoef& bn = pp.burgers_n;
+  const double f0 = st.fn, uk0 = st.un_kelvin;
+  const double f1 = (un - bn.e * uk0 - st.un_dashpot - bn.d * f0) * bn.inv_c;
+  const double uk1 = bn.e * uk0 + bn.b0 * f0 + bn.b1 * f1;
+  const double dd = bn.h * (f0 + f1);
+  double lost = 0.5 * (f0 + f1) * (uk1 - uk0 + dd) - 0.5 * bn.kk * (uk1 * uk1 - uk0 * uk0);
+  st.fn = f1;
+  st.un_kelvin = uk1;
+  st.un_dashpot += dd;
+  // Shear: incremental, u' = u + vt dt; the dashpot displacement drops out of F'.
+  const BurgersCoef& bs = pp.burgers_s;
+  carryShear(st.us_kelvin, n, wsum, dt);
+  const Vec3 fs0 = st.fs, usk0 = st.us_kelvin;
+  const Vec3 fs1 = ((1.0 / bs.km - bs.d) * fs0 + (1.0 - bs.e) * usk0 + dt * vt) * bs.inv_c;
+  const Vec3 usk1 = bs.e * usk0 + bs.b0 * fs0 + bs.b1 * fs1;
+  lost += 0.5 * (fs0 + fs1).dot(usk1 - usk0 + bs.h * (fs0 + fs1)) -
+          0.5 * bs.kk * (usk1.squaredNorm() - usk0.squaredNorm());
+  st.fs = fs1;
+  st.us_kelvin = usk1;
+  tot.dissipated_mastic += lost;
+  return -f1 * n - fs1;
+}
+
+template <class Law, bool kFriction, bool kRolling, bool kDamping, bool kMastic>
 void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
   const double dt = m.dt;
   const Vec3* __restrict pos = m.sph_pos.data();
@@ -119,23 +187,41 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
   PairForce* __restrict rec = m.pair_force.data();
   const int nmat = static_cast<int>(m.materials.size());
 
+  // Ends the stone contact of pair p if it was active.
+  auto release = [&](int p, int i, int j) {
+    if (!active[p]) return;
+    active[p] = 0;
+    if constexpr (kFriction) {
+      // A spring left at separation (linear law) releases its energy: count it as friction loss.
+      const PairParams& pp = m.pair_params[m.clump_material[owner[i]] * nmat + m.clump_material[owner[j]]];
+      tot.dissipated_friction += Law::releasedShear(pp, m.pair_shear[p]);
+      m.pair_shear[p].setZero();
+    }
+    if constexpr (kRolling) m.pair_roll[p].setZero();
+  };
+
   for (int p = m.owner_start[s0]; p < m.owner_start[s1]; ++p) {
     const int i = pi[p], j = pj[p];
     const Vec3 d = pos[j] - pos[i];
     const double rsum = rad[i] + rad[j];
     const double dist2 = d.squaredNorm();
-    if (!(dist2 < rsum * rsum)) {
-      if (active[p]) {
-        active[p] = 0;
-        if constexpr (kFriction) {
-          // A spring left at separation (linear law) releases its energy: count it as friction loss.
-          const PairParams& pp =
-              m.pair_params[m.clump_material[owner[i]] * nmat + m.clump_material[owner[j]]];
-          tot.dissipated_friction += Law::releasedShear(pp, m.pair_shear[p]);
-          m.pair_shear[p].setZero();
+    const bool touching = dist2 < rsum * rsum;
+    if constexpr (kMastic) {
+      const PairParams& pp = m.pair_params[m.clump_material[owner[i]] * nmat + m.clump_material[owner[j]]];
+      const double reach = rsum + pp.mastic_gap;
+      if (!(dist2 < reach * reach)) {
+        release(p, i, j);
+        if (m.pair_live[p]) {
+          // A breaking bond loses what its springs still held.
+          tot.dissipated_mastic +=
+              masticEnergy(pp, m.pair_mastic[p], pp.mastic_gap + rsum - std::sqrt(dist2));
+          m.pair_mastic[p] = MasticState{};
+          m.pair_live[p] = 0;
         }
-        if constexpr (kRolling) m.pair_roll[p].setZero();
+        continue;
       }
+    } else if (!touching) {
+      release(p, i, j);
       continue;
     }
     const double dist = std::sqrt(dist2);
@@ -148,26 +234,40 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
     const Vec3& wj = m.omega[cj];
     const Vec3 vrel = m.vel[ci] + wi.cross(ai) - m.vel[cj] - wj.cross(aj);
     const PairParams& pp = m.pair_params[m.clump_material[ci] * nmat + m.clump_material[cj]];
-    const double reff = rad[i] * rad[j] / rsum;
-    double meff = 0.0;
-    if constexpr (kDamping) meff = m.mass[ci] * m.mass[cj] / (m.mass[ci] + m.mass[cj]);
-    Vec3* shear = nullptr;
-    Vec3* roll = nullptr;
-    if constexpr (kFriction) shear = &m.pair_shear[p];
-    if constexpr (kRolling) roll = &m.pair_roll[p];
-    const Contact c = resolve<Law, kFriction, kRolling, kDamping>(
-        pp, overlap, n, vrel, wi - wj, wi + wj, reff, meff, dt, active[p] != 0, shear, roll, tot);
-    active[p] = 1;
+    Contact c;
+    if (!kMastic || touching) {
+      const double reff = rad[i] * rad[j] / rsum;
+      double meff = 0.0;
+      if constexpr (kDamping) meff = m.mass[ci] * m.mass[cj] / (m.mass[ci] + m.mass[cj]);
+      Vec3* shear = nullptr;
+      Vec3* roll = nullptr;
+      if constexpr (kFriction) shear = &m.pair_shear[p];
+      if constexpr (kRolling) roll = &m.pair_roll[p];
+      c = resolve<Law, kFriction, kRolling, kDamping>(pp, overlap, n, vrel, wi - wj, wi + wj, reff, meff, dt,
+                                                      active[p] != 0, shear, roll, tot);
+      active[p] = 1;
+      ++tot.contacts;
+      const double ratio = overlap / std::min(rad[i], rad[j]);
+      if (ratio > tot.max_overlap_ratio) {
+        tot.max_overlap_ratio = ratio;
+        tot.worst_clump = rad[i] <= rad[j] ? ci : cj;
+      }
+    } else {
+      release(p, i, j);
+      c.f.setZero();
+      c.rolling.setZero();
+    }
+    if constexpr (kMastic) {
+      if (pp.mastic != MasticModel::None) {
+        c.f += masticForce(pp, -overlap, n, vrel, wi + wj, dt, m.pair_mastic[p], tot);
+        ++tot.bonds;
+      }
+      m.pair_live[p] = 1;
+    }
     rec[p].force = c.f;
     rec[p].moment = n.cross(c.f);
     rec[p].half_overlap = 0.5 * overlap;
     if constexpr (kRolling) m.pair_roll_torque[p] = c.rolling;
-    ++tot.contacts;
-    const double ratio = overlap / std::min(rad[i], rad[j]);
-    if (ratio > tot.max_overlap_ratio) {
-      tot.max_overlap_ratio = ratio;
-      tot.worst_clump = rad[i] <= rad[j] ? ci : cj;
-    }
   }
 
   for (int p = m.wall_start[s0]; p < m.wall_start[s1]; ++p) {
@@ -221,25 +321,31 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
 
 using BlockFn = void (*)(World::Impl&, int, int, BlockTotals&);
 
+template <class Law, bool F, bool R, bool D>
+BlockFn pickMastic(bool mastic) {
+  return mastic ? &contactBlock<Law, F, R, D, true> : &contactBlock<Law, F, R, D, false>;
+}
 template <class Law, bool F, bool R>
-BlockFn pickDamping(bool damping) {
-  return damping ? &contactBlock<Law, F, R, true> : &contactBlock<Law, F, R, false>;
+BlockFn pickDamping(bool damping, bool mastic) {
+  return damping ? pickMastic<Law, F, R, true>(mastic) : pickMastic<Law, F, R, false>(mastic);
 }
 template <class Law, bool F>
-BlockFn pickRolling(bool rolling, bool damping) {
-  return rolling ? pickDamping<Law, F, true>(damping) : pickDamping<Law, F, false>(damping);
+BlockFn pickRolling(bool rolling, bool damping, bool mastic) {
+  return rolling ? pickDamping<Law, F, true>(damping, mastic) : pickDamping<Law, F, false>(damping, mastic);
 }
 template <class Law>
-BlockFn pickFriction(bool friction, bool rolling, bool damping) {
-  return friction ? pickRolling<Law, true>(rolling, damping) : pickRolling<Law, false>(rolling, damping);
+BlockFn pickFriction(bool friction, bool rolling, bool damping, bool mastic) {
+  return friction ? pickRolling<Law, true>(rolling, damping, mastic)
+                  : pickRolling<Law, false>(rolling, damping, mastic);
 }
 
 }  // namespace
 
 void World::Impl::computeContactForces(StepStats& stats) {
   // The kernel is chosen once per call from what the scene turns on.
-  const BlockFn kernel = any_hertz ? pickFriction<HertzLaw>(any_friction, any_rolling, any_damping)
-                                   : pickFriction<LinearLaw>(any_friction, any_rolling, any_damping);
+  const BlockFn kernel = any_hertz
+                             ? pickFriction<HertzLaw>(any_friction, any_rolling, any_damping, any_mastic)
+                             : pickFriction<LinearLaw>(any_friction, any_rolling, any_damping, any_mastic);
   const int ns = numSpheres();
   const int nblocks = (ns + kBlock - 1) / kBlock;
   block_totals.assign(static_cast<size_t>(nblocks), BlockTotals{});
@@ -255,7 +361,9 @@ void World::Impl::computeContactForces(StepStats& stats) {
   for (const auto& t : block_totals) {
     total.dissipated_damping += t.dissipated_damping;
     total.dissipated_friction += t.dissipated_friction;
+    total.dissipated_mastic += t.dissipated_mastic;
     total.contacts += t.contacts;
+    total.bonds += t.bonds;
     if (t.max_overlap_ratio > total.max_overlap_ratio) {
       total.max_overlap_ratio = t.max_overlap_ratio;
       total.worst_clump = t.worst_clump;
@@ -263,7 +371,12 @@ void World::Impl::computeContactForces(StepStats& stats) {
   }
   dissipated_damping += total.dissipated_damping;
   dissipated_friction += total.dissipated_friction;
+  if (any_mastic) {
+    dissipated_damping += total.dissipated_mastic;
+    dissipated_mastic += total.dissipated_mastic;
+  }
   stats.contacts = total.contacts;
+  stats.mastic_bonds = total.bonds;
   stats.max_overlap_ratio = total.max_overlap_ratio;
   stats.bad_clump = total.worst_clump;
 }
@@ -276,9 +389,10 @@ void World::Impl::reduceClump(int c) {
     t += ext_torque[c];
   }
   const bool rolling = any_rolling;
+  const std::uint8_t* in_force = any_mastic ? pair_live.data() : pair_active.data();
   for (int e = adj_start[c]; e < adj_start[c + 1]; ++e) {
     const int p = adj[e] >> 1;
-    if (!pair_active[p]) continue;
+    if (!in_force[p]) continue;
     const PairForce& rec = pair_force[p];
     if (adj[e] & 1) {
       const int s = pair_j[p];

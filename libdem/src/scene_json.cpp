@@ -272,6 +272,57 @@ ClumpShapeDef readClumpTemplateFile(const std::string& path, const std::string& 
   return shape;
 }
 
+/// "mastic": {"model": "none" | "linear" | "burgers", "gap": m, ...}; shear constants not given are
+/// shear_ratio (default 0.5) times the normal ones.
+MasticDef readMastic(const Reader& r, const json& value, const std::string& pointer) {
+  r.object(value, pointer);
+  auto field = [&](const char* key) { return pointerChild(pointer, key); };
+  MasticDef x;
+  const std::string model = r.string(r.require(value, pointer, "model"), field("model"));
+  if (model == "none") {
+    r.allowOnly(value, pointer, {"model"});
+    return x;
+  }
+  if (model == "linear") {
+    x.model = MasticModel::Linear;
+    r.allowOnly(value, pointer,
+                {"model", "gap", "normal_stiffness", "shear_stiffness", "normal_damping", "shear_damping",
+                 "shear_ratio"});
+  } else if (model == "burgers") {
+    x.model = MasticModel::Burgers;
+    r.allowOnly(value, pointer,
+                {"model", "gap", "kn_maxwell", "cn_maxwell", "kn_kelvin", "cn_kelvin", "ks_maxwell",
+                 "cs_maxwell", "ks_kelvin", "cs_kelvin", "shear_ratio"});
+  } else {
+    r.fail(field("model"), "must be \"none\", \"linear\" or \"burgers\"");
+  }
+  x.gap = r.positive(r.require(value, pointer, "gap"), field("gap"));
+  double ratio = 0.5;
+  if (const json* v = r.find(value, "shear_ratio")) ratio = r.positive(*v, field("shear_ratio"));
+  auto required = [&](const char* key) { return r.positive(r.require(value, pointer, key), field(key)); };
+  auto optional = [&](const char* key, double fallback, bool allow_zero) {
+    const json* v = r.find(value, key);
+    if (!v) return fallback;
+    return allow_zero ? r.nonNegative(*v, field(key)) : r.positive(*v, field(key));
+  };
+  if (x.model == MasticModel::Linear) {
+    x.normal_stiffness = required("normal_stiffness");
+    x.shear_stiffness = optional("shear_stiffness", ratio * x.normal_stiffness, true);
+    x.normal_damping = optional("normal_damping", 0.0, true);
+    x.shear_damping = optional("shear_damping", ratio * x.normal_damping, true);
+  } else {
+    x.kn_maxwell = required("kn_maxwell");
+    x.cn_maxwell = required("cn_maxwell");
+    x.kn_kelvin = required("kn_kelvin");
+    x.cn_kelvin = required("cn_kelvin");
+    x.ks_maxwell = optional("ks_maxwell", ratio * x.kn_maxwell, false);
+    x.cs_maxwell = optional("cs_maxwell", ratio * x.cn_maxwell, false);
+    x.ks_kelvin = optional("ks_kelvin", ratio * x.kn_kelvin, false);
+    x.cs_kelvin = optional("cs_kelvin", ratio * x.cn_kelvin, false);
+  }
+  return x;
+}
+
 MaterialDef readMaterial(const Reader& r, const json& value, const std::string& pointer,
                          const std::string& name) {
   r.object(value, pointer);
@@ -290,11 +341,11 @@ MaterialDef readMaterial(const Reader& r, const json& value, const std::string& 
   if (m.contact == ContactLaw::Linear)
     r.allowOnly(value, pointer,
                 {"density", "contact", "normal_stiffness", "tangential_stiffness", "friction", "restitution",
-                 "rolling_friction", "local_damping"});
+                 "rolling_friction", "local_damping", "mastic"});
   else
     r.allowOnly(value, pointer,
                 {"density", "contact", "youngs_modulus", "poisson_ratio", "friction", "restitution",
-                 "rolling_friction", "local_damping"});
+                 "rolling_friction", "local_damping", "mastic"});
   auto field = [&](const char* key) { return pointerChild(pointer, key); };
   m.density = r.positive(r.require(value, pointer, "density"), field("density"));
   if (const json* v = r.find(value, "normal_stiffness"))
@@ -321,6 +372,7 @@ MaterialDef readMaterial(const Reader& r, const json& value, const std::string& 
     if (!(m.local_damping >= 0.0 && m.local_damping < 1.0))
       r.fail(field("local_damping"), "must be in [0, 1)");
   }
+  if (const json* v = r.find(value, "mastic")) m.mastic = readMastic(r, *v, field("mastic"));
   return m;
 }
 

@@ -74,6 +74,35 @@ MaterialId World::addMaterial(const MaterialDef& def) {
     throw Error(what + ": local_damping must be in [0, 1)");
   if (!m.materials.empty() && m.materials.front().contact != def.contact)
     throw Error(what + ": contact law differs from material 0; one scene uses one contact law");
+  const MasticDef& x = def.mastic;
+  if (x.model != MasticModel::None) {
+    auto mastic = [&](double v, const char* key, bool allow_zero) {
+      if (!std::isfinite(v) || !(allow_zero ? v >= 0.0 : v > 0.0))
+        throw Error(what + ": mastic." + key + (allow_zero ? " must be >= 0" : " must be > 0"));
+    };
+    mastic(x.gap, "gap", false);
+    if (x.model == MasticModel::Linear) {
+      mastic(x.normal_stiffness, "normal_stiffness", false);
+      mastic(x.shear_stiffness, "shear_stiffness", true);
+      mastic(x.normal_damping, "normal_damping", true);
+      mastic(x.shear_damping, "shear_damping", true);
+    } else {
+      mastic(x.kn_maxwell, "kn_maxwell", false);
+      mastic(x.cn_maxwell, "cn_maxwell", false);
+      mastic(x.kn_kelvin, "kn_kelvin", false);
+      mastic(x.cn_kelvin, "cn_kelvin", false);
+      mastic(x.ks_maxwell, "ks_maxwell", false);
+      mastic(x.cs_maxwell, "cs_maxwell", false);
+      mastic(x.ks_kelvin, "ks_kelvin", false);
+      mastic(x.cs_kelvin, "cs_kelvin", false);
+    }
+    for (size_t k = 0; k < m.materials.size(); ++k) {
+      const MasticModel other = m.materials[k].mastic.model;
+      if (other != MasticModel::None && other != x.model)
+        throw Error(what + ": mastic model differs from material " + std::to_string(k) +
+                    "'s; one scene uses one mastic model");
+    }
+  }
   m.materials.push_back(def);
   m.prepared = false;
   return static_cast<MaterialId>(m.materials.size() - 1);
@@ -249,7 +278,8 @@ WallId World::addWall(const WallDef& def) {
 void World::Impl::prepare() {
   const size_t nm = materials.size();
   pair_params.assign(nm * nm, PairParams{});
-  any_friction = any_rolling = any_damping = any_local_damping = false;
+  any_friction = any_rolling = any_damping = any_local_damping = any_mastic = false;
+  mastic_range = 0.0;
   any_hertz = !materials.empty() && materials.front().contact == ContactLaw::Hertz;
   for (size_t a = 0; a < nm; ++a) {
     const auto& ma = materials[a];
@@ -271,6 +301,25 @@ void World::Impl::prepare() {
       any_friction |= p.friction > 0.0;
       any_rolling |= p.rolling > 0.0;
       any_damping |= p.zeta > 0.0;
+      if (masticBonds(ma, mb)) {
+        const MasticDef &x = ma.mastic, &y = mb.mastic;
+        p.mastic = x.model;
+        p.mastic_gap = 0.5 * (x.gap + y.gap);
+        p.mkn = harmonicMean(x.normal_stiffness, y.normal_stiffness);
+        p.mks = harmonicMean(x.shear_stiffness, y.shear_stiffness);
+        p.mcn = harmonicMean(x.normal_damping, y.normal_damping);
+        p.mcs = harmonicMean(x.shear_damping, y.shear_damping);
+        p.burgers_n.km = harmonicMean(x.kn_maxwell, y.kn_maxwell);
+        p.burgers_n.cm = harmonicMean(x.cn_maxwell, y.cn_maxwell);
+        p.burgers_n.kk = harmonicMean(x.kn_kelvin, y.kn_kelvin);
+        p.burgers_n.ck = harmonicMean(x.cn_kelvin, y.cn_kelvin);
+        p.burgers_s.km = harmonicMean(x.ks_maxwell, y.ks_maxwell);
+        p.burgers_s.cm = harmonicMean(x.cs_maxwell, y.cs_maxwell);
+        p.burgers_s.kk = harmonicMean(x.ks_kelvin, y.ks_kelvin);
+        p.burgers_s.ck = harmonicMean(x.cs_kelvin, y.cs_kelvin);
+        any_mastic = true;
+        mastic_range = std::max(mastic_range, p.mastic_gap);
+      }
       pair_params[a * nm + b] = p;
     }
   }
@@ -278,6 +327,7 @@ void World::Impl::prepare() {
   max_radius = sph_rad.empty() ? 0.0 : *std::max_element(sph_rad.begin(), sph_rad.end());
   skin = def.verlet_skin > 0.0 ? def.verlet_skin : 0.2 * min_radius;
   resolveTimeStep();
+  updateMasticCoefficients();
   time = static_cast<double>(step) * dt;
   const size_t np = pair_i.size(), nw = wpair_s.size();
   if (any_friction) {
@@ -290,6 +340,10 @@ void World::Impl::prepare() {
     pair_roll_torque.resize(np, Vec3::Zero());
     wpair_roll_torque.resize(nw, Vec3::Zero());
   }
+  if (any_mastic) {
+    pair_mastic.resize(np);
+    pair_live.resize(np, 0);
+  }
   if (!ext_force.empty()) {
     ext_force.resize(pos.size(), Vec3::Zero());
     ext_torque.resize(pos.size(), Vec3::Zero());
@@ -299,6 +353,10 @@ void World::Impl::prepare() {
   rebuildNeighbours();
   // The initial evaluation only provides the forces for the first half kick: it dissipates nothing.
   const double keep_damping = dissipated_damping, keep_friction = dissipated_friction;
+  const double keep_mastic = dissipated_mastic;
+  // Nor does it age the mastic bonds: their state at t = 0 stays as given, so preparing twice is harmless.
+  std::vector<MasticState> keep_bonds;
+  if (any_mastic) keep_bonds = pair_mastic;
   std::vector<double> keep_work;
   for (const auto& w : walls) keep_work.push_back(w.work);
   StepStats unused;
@@ -306,6 +364,8 @@ void World::Impl::prepare() {
   reduceForces(0.0);
   dissipated_damping = keep_damping;
   dissipated_friction = keep_friction;
+  dissipated_mastic = keep_mastic;
+  if (any_mastic) pair_mastic = std::move(keep_bonds);
   for (size_t w = 0; w < walls.size(); ++w) walls[w].work = keep_work[w];
 }
 
@@ -316,6 +376,14 @@ void World::Impl::resolveTimeStep() {
   }
   const double critical = criticalTimeStep();
   dt = std::isfinite(critical) ? def.time_step_safety * critical : 1e-4;
+}
+
+void World::Impl::updateMasticCoefficients() {
+  for (auto& p : pair_params)
+    if (p.mastic == MasticModel::Burgers) {
+      p.burgers_n.update(dt);
+      p.burgers_s.update(dt);
+    }
 }
 
 // The step pipeline. Forces at the start of the step are those of the end of the previous one.
@@ -518,6 +586,8 @@ std::size_t World::memoryBytes() const {
   total += bytes(m.wpair_s) + bytes(m.wpair_w) + bytes(m.wall_start) + bytes(m.wpair_shear) +
            bytes(m.wpair_roll) + bytes(m.wpair_active) + bytes(m.wpair_force) + bytes(m.wpair_roll_torque) +
            bytes(m.wpair_wall_vel);
+  total +=
+      bytes(m.pair_mastic) + bytes(m.pair_live) + bytes(m.old_bi) + bytes(m.old_bj) + bytes(m.old_bstate);
   total += bytes(m.cell_start) + bytes(m.cell_items) + bytes(m.sphere_cell) + bytes(m.block_totals);
   return total;
 }

@@ -27,6 +27,29 @@ struct ShapeData {
   double max_offset = 0.0;  ///< largest |body centre| of a member sphere
 };
 
+/// One Burger's element (Maxwell K_m, C_m in series with Kelvin K_k || C_k) and its update over a step of
+/// dt, exact when the force varies linearly over the step: the Maxwell dashpot by the trapezoidal rule, the
+/// Kelvin element by its exponential solution. With a = K_k / C_k, e = exp(-a dt), phi = (1 - e) / (a dt):
+///   u_k' = e u_k + b0 F + b1 F',  b0 = (phi - e) / K_k,  b1 = (1 - phi) / K_k
+///   u_d' = u_d + h (F + F'),      h = dt / (2 C_m)
+/// and F' = K_m (u' - u_k' - u_d') solved for F'. Unconditionally stable in the internal state.
+struct BurgersCoef {
+  double km = 0.0, cm = 0.0, kk = 0.0, ck = 0.0;
+  double e = 0.0, b0 = 0.0, b1 = 0.0, h = 0.0;
+  double inv_c = 0.0;  ///< 1 / (1/K_m + b1 + h): the step's stiffness, N/m
+  double d = 0.0;      ///< b0 + h
+  void update(double dt) {
+    const double x = kk * dt / ck;
+    e = std::exp(-x);
+    const double phi = x > 1e-12 ? -std::expm1(-x) / x : 1.0 - 0.5 * x;
+    b0 = (phi - e) / kk;
+    b1 = (1.0 - phi) / kk;
+    h = 0.5 * dt / cm;
+    d = b0 + h;
+    inv_c = 1.0 / (1.0 / km + b1 + h);
+  }
+};
+
 /// Pair parameters for one material combination, mixed once when the scene is set up.
 struct PairParams {
   double kn = 0.0, kt = 0.0;          ///< linear stiffness, N/m
@@ -34,6 +57,21 @@ struct PairParams {
   double friction = 0.0;
   double zeta = 0.0;     ///< damping ratio from the restitution coefficient
   double rolling = 0.0;  ///< EPSD rolling coefficient
+  // Mastic bond (MasticDef); mastic_gap = 0 when the pair does not bond.
+  MasticModel mastic = MasticModel::None;
+  double mastic_gap = 0.0;           ///< m
+  double mkn = 0.0, mks = 0.0;       ///< linear springs, N/m
+  double mcn = 0.0, mcs = 0.0;       ///< linear dashpots, N s/m
+  BurgersCoef burgers_n, burgers_s;  ///< Burger's normal and shear elements
+};
+
+/// State of one mastic bond; all zero when the pair is not bonded.
+struct MasticState {
+  double fn = 0.0;                ///< Burger's Maxwell spring force (linear: k_n u_n, kept for reference), N
+  double un_kelvin = 0.0;         ///< Burger's normal Kelvin displacement, m
+  double un_dashpot = 0.0;        ///< Burger's normal Maxwell dashpot displacement, m
+  Vec3 fs = Vec3::Zero();         ///< shear spring force (Maxwell spring; linear: k_s u_s), N, world frame
+  Vec3 us_kelvin = Vec3::Zero();  ///< Burger's shear Kelvin displacement, m, world frame
 };
 
 /// Per-pair force record written by the pair kernel and summed per clump in a fixed order.
@@ -45,8 +83,8 @@ struct PairForce {
 
 /// Sum of per-block partial results, combined in block order so totals do not depend on threads.
 struct BlockTotals {
-  double dissipated_damping = 0.0, dissipated_friction = 0.0;
-  int contacts = 0;
+  double dissipated_damping = 0.0, dissipated_friction = 0.0, dissipated_mastic = 0.0;
+  int contacts = 0, bonds = 0;
   double max_overlap_ratio = 0.0;
   int worst_clump = -1;
 };
@@ -94,6 +132,8 @@ struct World::Impl {
   std::vector<PairParams> pair_params;  ///< nmat x nmat
   bool any_friction = false, any_rolling = false, any_damping = false, any_hertz = false;
   bool any_local_damping = false;
+  bool any_mastic = false;    ///< some material pair bonds through mastic
+  double mastic_range = 0.0;  ///< largest mastic gap, m: the broad phase searches this much further
   double skin = 0.0;
   bool dirty = true;  ///< neighbour lists must be rebuilt before the next force evaluation
 
@@ -106,6 +146,9 @@ struct World::Impl {
   std::vector<PairForce> pair_force;
   std::vector<Vec3> pair_roll_torque;
   std::vector<int> adj_start, adj;  ///< per clump: 2 * pair + side
+  // mastic only (any_mastic): bond state, and pairs in force (touching or bonded) for the force sums
+  std::vector<MasticState> pair_mastic;
+  std::vector<std::uint8_t> pair_live;
 
   // ---- sphere-wall pairs, ordered by sphere then wall
   std::vector<int> wpair_s, wpair_w;
@@ -129,10 +172,13 @@ struct World::Impl {
   std::vector<Vec3> old_shear, old_roll;
   std::vector<int> old_ws, old_ww;
   std::vector<Vec3> old_wshear, old_wroll;
+  std::vector<int> old_bi, old_bj;  ///< mastic: pairs in force with their bond state
+  std::vector<MasticState> old_bstate;
   void saveActiveContacts();
 
   // ---- book-keeping
   double dissipated_damping = 0.0, dissipated_friction = 0.0;
+  double dissipated_mastic = 0.0;  ///< part of dissipated_damping lost in mastic bonds
   std::vector<BlockTotals> block_totals;
   StepStats last_stats;
   StageTimes times;
@@ -142,6 +188,7 @@ struct World::Impl {
   // setup (world.cpp)
   void prepare();
   void resolveTimeStep();
+  void updateMasticCoefficients();  ///< Burger's step coefficients for the current dt
   double clumpMassOf(int shape, int material, Vec3* moments) const;
 
   // stages (integrate.cpp). Per-clump stages are fused into one pass over the clumps where they follow
@@ -178,6 +225,24 @@ struct World::Impl {
 };
 
 inline double harmonicMean(double a, double b) { return (a > 0.0 && b > 0.0) ? 2.0 * a * b / (a + b) : 0.0; }
+
+/// Energy held by the springs of a mastic bond at film compression un (m), J (narrow_phase.cpp).
+double masticEnergy(const PairParams& pp, const MasticState& st, double un);
+
+/// True when materials a and b bond through mastic (both have the same model).
+inline bool masticBonds(const MaterialDef& a, const MaterialDef& b) {
+  return a.mastic.model != MasticModel::None && a.mastic.model == b.mastic.model;
+}
+
+/// Largest instantaneous stiffness of the mastic bond between materials a and b (0 if none), N/m.
+inline double masticStiffness(const MaterialDef& a, const MaterialDef& b) {
+  if (!masticBonds(a, b)) return 0.0;
+  const MasticDef &x = a.mastic, &y = b.mastic;
+  if (x.model == MasticModel::Linear)
+    return std::max(harmonicMean(x.normal_stiffness, y.normal_stiffness),
+                    harmonicMean(x.shear_stiffness, y.shear_stiffness));
+  return std::max(harmonicMean(x.kn_maxwell, y.kn_maxwell), harmonicMean(x.ks_maxwell, y.ks_maxwell));
+}
 
 /// zeta = -ln e / sqrt(pi^2 + ln^2 e): the damping ratio of a linear oscillator with restitution e.
 inline double dampingRatio(double restitution) {

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <vector>
 
@@ -61,11 +62,18 @@ struct BadCase {
 
 TEST(Compact, BadMixturesExitTwoAndNameTheField) {
   const BadCase cases[] = {
-      {"unknown preset", "/gradation/preset", [](json& m) { m["gradation"] = {{"preset", "ac-99"}}; }},
+      {"unknown preset", "/gradation/preset",
+       [](json& m) {
+         m["gradation"] = {{"preset", "ac-99"}};
+       }},
       {"not monotone", "/gradation/passing_percent/2",
-       [](json& m) { m["gradation"]["passing_percent"] = {100, 40, 60}; }},
+       [](json& m) {
+         m["gradation"]["passing_percent"] = {100, 40, 60};
+       }},
       {"percent above 100", "/gradation/passing_percent/1",
-       [](json& m) { m["gradation"]["passing_percent"] = {100, 140, 0}; }},
+       [](json& m) {
+         m["gradation"]["passing_percent"] = {100, 140, 0};
+       }},
       {"mould too small", "/mould/diameter_mm", [](json& m) { m["mould"]["diameter_mm"] = 12; }},
       {"unknown key", "/stone/densty", [](json& m) { m["stone"]["densty"] = 2650; }},
       {"empty library", "/shapes", [](json& m) { m["shapes"] = "empty_library"; }},
@@ -75,7 +83,8 @@ TEST(Compact, BadMixturesExitTwoAndNameTheField) {
     std::filesystem::create_directories(dir / "empty_library");
     json mixture = smallMixture();
     c.edit(mixture);
-    const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
+    const auto result =
+        runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
     EXPECT_EQ(result.exit_code, 2) << c.name << ": " << result.output;
     EXPECT_NE(result.output.find(c.pointer), std::string::npos) << c.name << ": " << result.output;
     EXPECT_FALSE(std::filesystem::exists(dir / "out" / "summary.json")) << c.name;
@@ -87,6 +96,10 @@ TEST(Compact, SmallGyratoryRunIsConsistent) {
   const json mixture = smallMixture();
   const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
   ASSERT_EQ(result.exit_code, 0) << result.output;
+  // The progress line names the stage and gives gyration, rate, time left and height.
+  const std::regex progress(R"(\[gyratory\] 6/6 gyrations  [^ ]+ (gyrations/s|per ))"
+                            R"(.*left [^ ]+  height [0-9.]+ mm)");
+  EXPECT_TRUE(std::regex_search(result.output, progress)) << result.output;
 
   std::ifstream summary_file(dir / "out" / "summary.json");
   const json summary = json::parse(summary_file);
@@ -97,8 +110,9 @@ TEST(Compact, SmallGyratoryRunIsConsistent) {
 
   std::string header;
   const auto rows = readCsv(dir / "out" / "compaction.csv", &header);
-  EXPECT_EQ(header,
-            "gyration,time,height,solid_fraction,gmm_percent,air_voids,coordination_number,mean_contact_force");
+  EXPECT_EQ(
+      header,
+      "gyration,time,height,solid_fraction,gmm_percent,air_voids,coordination_number,mean_contact_force");
   ASSERT_EQ(rows.size(), 7u);  // gyration 0 (pressure applied) and 6 gyrations
   const double stone = summary["stone_volume_mm3"].get<double>();
   const double mastic = summary["mastic_volume_mm3"].get<double>();

@@ -1,21 +1,29 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-// libclump generators: speed against error. For every mesh (the shared real stones when present, plus
-// seeded synthetic stones) and every generator, a clump of N = 10, 20, 40, 80, 150 spheres, measured by the
-// independent yardstick (measure()). One core unless BENCH_THREADS says otherwise.
+// libclump generators: speed against error. For every mesh (the shared real stones when present, the sample
+// stones in data/stones, plus seeded 20k-face synthetic stones) and every generator, a clump of N = 10, 20,
+// 40, 80, 150 spheres, measured by the independent yardstick (measure()). One core unless BENCH_THREADS says
+// otherwise.
 //
 //   build-*/bin/bench_clump --benchmark_counters_tabular=true     Google Benchmark runs with counters
+//   build-*/bin/bench_clump --benchmark_filter='Target/.*E22' --benchmark_min_time=0.01
+//                                                                 the 12k-face timing case
+//                                                                 (stone_E22, 12530 faces): IoU 0.90 / <= 40
+//                                                                 spheres and IoU 0.95 / <= 150, process CPU
+//                                                                 time
 //   build-*/bin/bench_clump --table                               the closing-note tables: targets
 //                                                                 (IoU 0.90 / <= 40, IoU 0.95 / <= 150)
 //                                                                 and cover against edt at equal N
 //
 // Counters: iou, hausdorff_deq (two-sided Hausdorff / d_eq), symdiff (|mesh xor union| / |mesh|), spheres,
-// gen_seconds (generation wall time, the search included). Seconds from the benchmark itself include the
-// final measure().
+// gen_seconds (generation wall time, the search included), faces. The Target/ runs report process CPU time
+// (the "under 2 s on one core" target is about CPU, and the machine is often shared) and are not pinned to
+// one iteration, so --benchmark_min_time decides how often they repeat; the Generate/ runs do one iteration.
 #include <benchmark/benchmark.h>
 
 #include <clumpkit/clump/generate.hpp>
 #include <clumpkit/clump/stones.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -40,6 +48,12 @@ std::filesystem::path sharedMeshes() {
   return std::filesystem::path(CLUMPKIT_SHARED_DIR) / "data/meshes";
 }
 
+// The repository's sample stones (data/stones), found from this source file unless CLUMPKIT_STONES is set.
+std::filesystem::path sampleStones() {
+  if (const char* dir = std::getenv("CLUMPKIT_STONES")) return dir;
+  return std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "data/stones";
+}
+
 const std::vector<BenchMesh>& meshes() {
   static const std::vector<BenchMesh> list = [] {
     std::vector<BenchMesh> out;
@@ -54,6 +68,22 @@ const std::vector<BenchMesh>& meshes() {
         out.push_back({file, std::move(m), mp});
       } catch (const std::exception& e) {
         std::fprintf(stderr, "bench_clump: skipping %s: %s\n", file, e.what());
+      }
+    }
+    std::vector<std::filesystem::path> stones;
+    std::error_code ec;
+    for (const auto& entry : std::filesystem::directory_iterator(sampleStones(), ec)) {
+      const std::string ext = entry.path().extension().string();
+      if (ext == ".stl" || ext == ".obj" || ext == ".ply") stones.push_back(entry.path());
+    }
+    std::sort(stones.begin(), stones.end());
+    for (const auto& path : stones) {
+      try {
+        cc::Mesh m = cc::loadMesh(path.string());
+        cc::MassProperties mp = cc::computeMassProperties(m);
+        out.push_back({path.filename().string(), std::move(m), mp});
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "bench_clump: skipping %s: %s\n", path.string().c_str(), e.what());
       }
     }
     for (cc::StoneKind kind :
@@ -109,6 +139,10 @@ void setCounters(benchmark::State& state, const cc::GenerateResult& r) {
   state.counters["gen_seconds"] = r.metrics.seconds;
 }
 
+void setFaces(benchmark::State& state, const BenchMesh& mesh) {
+  state.counters["faces"] = static_cast<double>(mesh.mesh.F.rows());
+}
+
 void registerBenchmarks() {
   for (size_t m = 0; m < meshes().size(); ++m)
     for (cc::Method method : {cc::Method::Cover, cc::Method::Edt, cc::Method::Ferellec, cc::Method::Favier})
@@ -120,6 +154,7 @@ void registerBenchmarks() {
                                        cc::GenerateResult r;
                                        for (auto _ : state) r = exactlyN(meshes()[m], method, n);
                                        setCounters(state, r);
+                                       setFaces(state, meshes()[m]);
                                      })
             ->Iterations(1)
             ->Unit(benchmark::kMillisecond);
@@ -134,9 +169,11 @@ void registerBenchmarks() {
                                      for (auto _ : state)
                                        r = toTarget(meshes()[m], cc::Method::Cover, iou, cap);
                                      setCounters(state, r);
-                                     state.counters["met"] = r.reached_max_spheres ? 0 : 1;
+                                     setFaces(state, meshes()[m]);
+                                     state.counters["met"] =
+                                         !r.reached_max_spheres && r.metrics.iou >= iou ? 1 : 0;
                                    })
-          ->Iterations(1)
+          ->MeasureProcessCPUTime()
           ->Unit(benchmark::kMillisecond);
     }
 }

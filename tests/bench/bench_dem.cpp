@@ -6,7 +6,9 @@
 //   build-*/bin/bench_dem --benchmark_counters_tabular=true
 //   BENCH_STEPS=20000 (default 5000) sets the timed steps per run.
 //
-// Counters: sphere_steps/s (member spheres x steps per second), contacts at the end, bytes per sphere.
+// Counters: sphere_steps/s (member spheres x steps per second), contacts at the end, bytes per sphere and
+// per clump, memory against the 300 B/sphere + 200 B/clump budget, Verlet pairs per sphere.
+//   --benchmark_filter=BM_FallingScaling: N = 1,000, 4,000 and 16,000 on one thread (linear scaling).
 #include <benchmark/benchmark.h>
 
 #include <clumpkit/dem/world.hpp>
@@ -146,7 +148,13 @@ void report(benchmark::State& state, const Scene& scene, int contacts) {
       static_cast<double>(scene.spheres) * state.iterations(), benchmark::Counter::kIsRate);
   state.counters["spheres"] = scene.spheres;
   state.counters["contacts"] = contacts;
-  state.counters["B/sphere"] = static_cast<double>(scene.world->memoryBytes()) / scene.spheres;
+  // Memory target (issue 4): at most 300 B per member sphere plus 200 B per clump; mem/budget <= 1 meets it.
+  const double bytes = static_cast<double>(scene.world->memoryBytes());
+  const int clumps = scene.world->numClumps();
+  state.counters["B/sphere"] = bytes / scene.spheres;
+  state.counters["B/clump"] = bytes / clumps;
+  state.counters["mem/budget"] = bytes / (300.0 * scene.spheres + 200.0 * clumps);
+  state.counters["pairs/sphere"] = static_cast<double>(scene.world->numNeighbourPairs()) / scene.spheres;
   const auto& t = scene.world->stageTimes();
   const double total = t.integrate + t.broad_phase + t.contacts + t.reduce;
   if (total > 0) {
@@ -191,6 +199,15 @@ void BM_DenseBed(benchmark::State& state) {
   report(state, scene, contacts);
 }
 
+/// Linear scaling: the falling scene of 1,000, 4,000 and 16,000 clumps (10 layers each, so the collision
+/// rate per clump is the same) on one thread; sphere_steps/s must stay flat and mem/budget below 1.
+void BM_FallingScaling(benchmark::State& state) {
+  Scene scene = fallingScene(static_cast<int>(state.range(0)), 1);
+  int contacts = 0;
+  for (auto _ : state) contacts = scene.world->step().contacts;
+  report(state, scene, contacts);
+}
+
 void args(benchmark::internal::Benchmark* b) {
   for (int n : {1000, 4000})
     for (int t : {1, 2}) b->Args({n, t});
@@ -201,5 +218,12 @@ void args(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_FallingClumps)->Apply(args);
 BENCHMARK(BM_DenseBed)->Apply(args);
+BENCHMARK(BM_FallingScaling)
+    ->Arg(1000)
+    ->Arg(4000)
+    ->Arg(16000)
+    ->Iterations(benchSteps())
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 BENCHMARK_MAIN();

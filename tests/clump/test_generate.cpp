@@ -130,6 +130,11 @@ TEST(Generate, CoverMeetsIouTargetWithFewSpheresAndMeasureAgrees) {
     // The reported metrics are the independent yardstick's: re-measuring gives the same numbers.
     const cc::Metrics again = cc::measure(s.mesh, s.mass, r.spheres);
     EXPECT_DOUBLE_EQ(again.iou, r.metrics.iou);
+    // The search screens counts on IoU alone; the clump returned must carry the full measurement.
+    EXPECT_DOUBLE_EQ(again.volume_ratio, r.metrics.volume_ratio);
+    EXPECT_DOUBLE_EQ(again.hausdorff, r.metrics.hausdorff);
+    EXPECT_DOUBLE_EQ(again.mean_distance, r.metrics.mean_distance);
+    EXPECT_DOUBLE_EQ(again.inertia_error, r.metrics.inertia_error);
     // Fewest spheres: a clearly smaller clump (10 % fewer) from the same generator misses the target.
     if (r.spheres.size() >= 10) {
       const int fewer = static_cast<int>(r.spheres.size() * 9 / 10);

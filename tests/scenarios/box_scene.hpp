@@ -21,6 +21,7 @@ struct BoxSceneOptions {
   double rolling = 0.0;
   double local_damping = 0.0;
   bool servo_lid = false;
+  dem::MasticDef mastic;  ///< none by default
   unsigned seed = 42;
 };
 
@@ -38,6 +39,7 @@ inline dem::World makeBoxScene(const BoxSceneOptions& o) {
   mat.restitution = 0.5;
   mat.rolling_friction = o.rolling;
   mat.local_damping = o.local_damping;
+  mat.mastic = o.mastic;
   const auto m = w.addMaterial(mat);
   std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> uni(0.0, 1.0);

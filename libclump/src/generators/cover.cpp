@@ -33,6 +33,7 @@ class CoverSource : public SphereSource {
     buildGrid();
     buildCandidates();
     greedy_count_.assign(inside_.size(), 0);
+    open_prefix_ = row_prefix_;
     uncovered_inside_ = interior_;
     covered_outside_ = 0;
     initGreedy();
@@ -154,15 +155,17 @@ class CoverSource : public SphereSource {
     });
   }
 
-  // Gain of a ball on the empty coverage (inside cells minus outside cells), in O(r^2) from row prefix sums.
-  long emptyGain(const Sphere& s) const {
+  // Sum over the ball's cells of a per-row prefix-summed cell value, in O(r^2) instead of O(r^3).
+  long spanSum(const Sphere& s, const std::vector<int>& prefix) const {
     long g = 0;
     forEachSpan(s, [&](size_t base, int i0, int i1) {
       const size_t row = base / static_cast<size_t>(n_[0]) * static_cast<size_t>(n_[0] + 1);
-      g += row_prefix_[row + static_cast<size_t>(i1) + 1] - row_prefix_[row + static_cast<size_t>(i0)];
+      g += prefix[row + static_cast<size_t>(i1) + 1] - prefix[row + static_cast<size_t>(i0)];
     });
     return g;
   }
+  // Gain of a ball on the empty coverage (inside cells minus outside cells).
+  long emptyGain(const Sphere& s) const { return spanSum(s, row_prefix_); }
 
   // ---- candidates ------------------------------------------------------------------------------------
   void buildCandidates() {
@@ -239,14 +242,10 @@ class CoverSource : public SphereSource {
   }
 
   // ---- greedy cover ----------------------------------------------------------------------------------
-  // Symmetric-difference gain of adding ball s to the coverage `count`.
-  long gain(const Sphere& s, const std::vector<uint16_t>& count) const {
-    long g = 0;
-    forEachCell(s, [&](size_t c) {
-      if (count[c] == 0) g += inside_[c] ? 1 : -1;
-    });
-    return g;
-  }
+  // Symmetric-difference gain of adding ball s to the greedy coverage: the greedy re-evaluates stale gains
+  // many times per step, so it reads row prefix sums of the still-uncovered cells (open_prefix_), which
+  // give the same integer as visiting every cell.
+  long gain(const Sphere& s) const { return spanSum(s, open_prefix_); }
 
   void initGreedy() {
     std::vector<long> g(candidates_.size());
@@ -265,7 +264,7 @@ class CoverSource : public SphereSource {
       auto top = heap_.top();
       heap_.pop();
       const size_t c = static_cast<size_t>(-top.second);
-      const long fresh = gain(candidates_[c], greedy_count_);
+      const long fresh = gain(candidates_[c]);
       if (!heap_.empty() && fresh < heap_.top().first) {  // stale: re-queue with its current gain
         heap_.push({fresh, top.second});
         continue;
@@ -274,12 +273,22 @@ class CoverSource : public SphereSource {
         greedy_done_ = true;
         break;
       }
-      forEachCell(candidates_[c], [&](size_t cell) {
-        if (greedy_count_[cell]++ == 0) {
-          if (inside_[cell])
-            --uncovered_inside_;
-          else
-            ++covered_outside_;
+      // A ball meets each x-row in one span: count it, then refresh that row's prefix from the span on.
+      forEachSpan(candidates_[c], [&](size_t base, int i0, int i1) {
+        for (int i = i0; i <= i1; ++i) {
+          const size_t cell = base + static_cast<size_t>(i);
+          if (greedy_count_[cell]++ == 0) {
+            if (inside_[cell])
+              --uncovered_inside_;
+            else
+              ++covered_outside_;
+          }
+        }
+        const size_t row = base / static_cast<size_t>(n_[0]) * static_cast<size_t>(n_[0] + 1);
+        for (int i = i0; i < n_[0]; ++i) {
+          const size_t cell = base + static_cast<size_t>(i);
+          const int value = greedy_count_[cell] != 0 ? 0 : (inside_[cell] ? 1 : -1);
+          open_prefix_[row + static_cast<size_t>(i) + 1] = open_prefix_[row + static_cast<size_t>(i)] + value;
         }
       });
       greedy_.push_back(candidates_[c]);
@@ -444,6 +453,7 @@ class CoverSource : public SphereSource {
   Spheres candidates_;
   // Greedy state (kept across calls, so the sequence grows only as far as the search needs).
   std::vector<uint16_t> greedy_count_;
+  std::vector<int> open_prefix_;  // per x-row: running sum over cells the greedy has not covered yet
   long uncovered_inside_ = 0, covered_outside_ = 0;
   std::priority_queue<std::pair<long, long>> heap_;
   bool greedy_done_ = false;

@@ -560,16 +560,16 @@ O.engines = [
 ]
 O.dt = p["time_step"]
 steps = cfg["steps"]
-t0 = time.time()
+t0, c0 = time.time(), time.process_time()
 O.run(steps, True)
-loop = time.time() - t0
+loop, loop_cpu = time.time() - t0, time.process_time() - c0
 index = {cid: k for k, cid in enumerate(clump_ids)}
 with open(os.path.join(here, "final.txt"), "w") as f:
     for b in O.bodies:
         if isinstance(b.shape, Sphere) and b.clumpId in index:
             f.write("%d %.17g %.17g %.17g %.17g\n" % (index[b.clumpId], b.state.pos[0], b.state.pos[1],
                                                      b.state.pos[2], b.shape.radius))
-print("YADE_LOOP_TIME %.6f steps %d threads %d" % (loop, steps, O.numThreads))
+print("YADE_LOOP_TIME %.6f steps %d threads %d cpu %.6f" % (loop, steps, O.numThreads, loop_cpu))
 sys.stdout.flush()
 '''
 
@@ -611,6 +611,11 @@ def write_clumpkit(state, steps, d):
       ],
       "output": {"every": steps, "energy": True, "trajectory": True, "vtu": False, "checkpoint_every": 0},
   }
+  if state["variant"] == "bed":
+    # The bed starts at rest, so the energy monitor's scale (largest mechanical energy seen) is ~1e-6 J and
+    # the undamped bed's slow energy drift trips it within ~2,000 steps; the peers have no such stop, so it
+    # is kept (same work per check) with a limit that never stops the timed run.
+    scene["energy_growth_limit"] = 1.0e6
   write_json(os.path.join(d, "scene.json"), scene)
 
 

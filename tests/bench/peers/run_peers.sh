@@ -14,6 +14,9 @@
 #     --reps 2                repetitions of every timed run
 #     --quick                 smoke test: N = 100, 2,000 steps, 1 repetition
 #     --no-install            do not apt-get missing packages
+#     --passive-wait          idle OpenMP threads and MPI ranks sleep instead of spinning (OMP_WAIT_POLICY=passive
+#                             for Yade and clumpkit, OpenMPI mpi_yield_when_idle 1): on a machine shared with
+#                             other jobs, spinning barriers made 2-thread runs 5-50x slower than 1 thread
 #     --first-rep K           number the repetitions from K (to add repetitions in a later invocation)
 #     --report [SESSION|all]  only print the table from results.csv (all sessions, or one) and exit
 # Output: one table on stdout; every run in $OUT/results.csv (default build/bench/peers/), run folders under
@@ -34,6 +37,7 @@ THREADS="1 2"
 STEPS=20000
 REPS=2
 INSTALL=1
+PASSIVE=0
 FIRST_REP=1
 REPORT=""
 while [ $# -gt 0 ]; do
@@ -46,6 +50,7 @@ while [ $# -gt 0 ]; do
     --reps) REPS=$2; shift 2 ;;
     --quick) SIZES=100; STEPS=2000; REPS=1; shift ;;
     --no-install) INSTALL=0; shift ;;
+    --passive-wait) PASSIVE=1; shift ;;
     --first-rep) FIRST_REP=$2; shift 2 ;;
     --report) REPORT=all; if [ $# -ge 2 ]; then REPORT=$2; shift; fi; shift ;;
     -h | --help) awk 'NR > 2 && !/^#/ {exit} NR > 2 {sub(/^# ?/, ""); print}' "$0"; exit 0 ;;
@@ -109,7 +114,7 @@ steps_for() { # code variant n
 mkdir -p "$OUT/scenes" "$OUT/beds" "$OUT/runs"
 CSV=$OUT/results.csv
 if [ ! -f "$CSV" ]; then
-  echo "session,date,code,version,variant,clumps,spheres,threads,parallel,steps,rep,loop_s,wall_s,sphere_steps_per_s,peak_rss_mb,contacts_sphere_sphere,contacts_sphere_wall,mass_convention,status" > "$CSV"
+  echo "session,date,code,version,variant,clumps,spheres,threads,parallel,steps,rep,loop_s,wall_s,sphere_steps_per_s,peak_rss_mb,contacts_sphere_sphere,contacts_sphere_wall,mass_convention,status,cpu_s,load1,loop_cpu_share,sphere_steps_per_cpu_s" > "$CSV"
 fi
 SESSION=$(date +%Y%m%dT%H%M%S)
 
@@ -136,8 +141,10 @@ state_file() { # variant n -> path of the state JSON (builds it, and the dense b
     local dir=$OUT/scenes/settle_N$n
     rm -rf "$dir"
     $MAKE write --state "$falling" --settle -o "$dir" >&2
-    echo "settling the dense bed for N=$n in LAMMPS (damped, mpirun -np 2) ..." >&2
-    (cd "$dir/lammps" && mpirun -np 2 lmp -in in.lmp -log log.lammps > out.txt 2>&1) ||
+    # SETTLE_NP=2 settles on two MPI ranks; serial by default, since busy-waiting ranks crawl on a shared machine
+    local np=${SETTLE_NP:-1}
+    echo "settling the dense bed for N=$n in LAMMPS (damped, mpirun -np $np) ..." >&2
+    (cd "$dir/lammps" && mpirun -np "$np" lmp -in in.lmp -log log.lammps > out.txt 2>&1) ||
       { echo "run_peers.sh: settling run failed, see $dir/lammps/out.txt" >&2; exit 1; }
     $MAKE bed --state "$falling" --lammps-dump "$dir/lammps/final.dump" -o "$bed" >&2
   fi
@@ -147,7 +154,7 @@ state_file() { # variant n -> path of the state JSON (builds it, and the dense b
 scene_dir() { # state steps -> folder with every code's input
   local state=$1 steps=$2
   local dir=$OUT/scenes/$(basename "$state" .json)_S$steps
-  if [ ! -f "$dir/.done" ] || [ "$state" -nt "$dir/.done" ]; then
+  if [ ! -f "$dir/.done" ] || [ "$state" -nt "$dir/.done" ] || [ "$HERE/make_scene.py" -nt "$dir/.done" ]; then
     rm -rf "$dir"
     $MAKE write --state "$state" --steps "$steps" -o "$dir" >&2
     touch "$dir/.done"
@@ -178,26 +185,35 @@ run_one() { # code variant n threads rep
         cmd=("${timev[@]}" time.0.txt "$exe" -in "$input" -log log.txt)
       else
         parallel="mpirun -np $threads"
-        cmd=(mpirun -np "$threads" sh -c "/usr/bin/time -v -o time.\$OMPI_COMM_WORLD_RANK.txt $exe -in $input -log log.txt")
+        local mca=()
+        if [ "$PASSIVE" = 1 ]; then
+          mca=(--mca mpi_yield_when_idle 1)
+          parallel="$parallel yield"
+        fi
+        cmd=(mpirun -np "$threads" "${mca[@]}" sh -c "/usr/bin/time -v -o time.\$OMPI_COMM_WORLD_RANK.txt $exe -in $input -log log.txt")
       fi
       ;;
     yade)
       parallel="-j$threads (OpenMP)"
+      [ "$PASSIVE" = 1 ] && parallel="$parallel passive"
       cmd=("${timev[@]}" time.0.txt yade -j"$threads" -n -x scene.py)
       ;;
     clumpkit)
       parallel="--threads $threads"
       if ! clumpkit_ready; then
         echo "clumpkit: not built ($CLUMPKIT run unavailable)"
-        echo "$SESSION,$(date -Is),clumpkit,,$variant,$n,$spheres,$threads,$parallel,$steps,$rep,,,,,,,$(convention clumpkit),not built" >> "$CSV"
+        echo "$SESSION,$(date -Is),clumpkit,,$variant,$n,$spheres,$threads,$parallel,$steps,$rep,,,,,,,$(convention clumpkit),not built,,,," >> "$CSV"
         return
       fi
+      [ "$PASSIVE" = 1 ] && parallel="$parallel passive"
       cmd=("${timev[@]}" time.0.txt "$CLUMPKIT" run scene.json -o out --threads "$threads")
       ;;
   esac
   local t0 t1
   t0=$(date +%s.%N)
-  (cd "$rdir" && "${cmd[@]}" > out.txt 2>&1) || status=failed
+  local wait_env=()
+  [ "$PASSIVE" = 1 ] && wait_env=(OMP_WAIT_POLICY=passive)
+  (cd "$rdir" && env "${wait_env[@]}" "${cmd[@]}" > out.txt 2>&1) || status=failed
   t1=$(date +%s.%N)
   wall=$(python3 -c "print(f'{$t1 - $t0:.3f}')")
   case "$code" in
@@ -210,6 +226,11 @@ run_one() { # code variant n threads rep
   esac
   [ -n "$loop" ] || status=failed
   rss=$(cat "$rdir"/time.*.txt 2> /dev/null | awk -F': ' '/Maximum resident set size/ {s += $2} END {printf "%.1f", s / 1024}')
+  # CPU seconds of all processes (user + system): with other jobs on the machine, cpu_s / (wall_s x threads)
+  # well below 1 means the run was starved and its rate understates the code
+  local cpu load1
+  cpu=$(cat "$rdir"/time.*.txt 2> /dev/null | awk -F': ' '/(User|System) time \(seconds\)/ {s += $2} END {printf "%.2f", s}')
+  load1=$(cut -d' ' -f1 /proc/loadavg)
   if [ "$status" = ok ]; then
     local counted
     case "$code" in
@@ -223,17 +244,34 @@ run_one() { # code variant n threads rep
     esac || counted=""
     read -r ss sw <<< "$counted" || true
   fi
-  local rate=""
+  # Share of the loop's wall time that the code had on its CPUs: LAMMPS prints it ("% CPU use"), the Yade
+  # script measures process time around O.run; LIGGGHTS and clumpkit get the whole process's share (setup
+  # included: a fair estimate only when the loop is most of the run). The CPU rate = rate / share is what the
+  # code does per CPU second; on a machine shared with other jobs it is the comparable figure, the wall rate
+  # is not (and at shares well below 1 the CPU rate is rough too: caches are shared with the other jobs).
+  local share=""
+  case "$code" in
+    lammps) share=$(grep -h '% CPU use with' "$rdir/out.txt" | tail -1 | awk '{sub(/%/, "", $1); print $1 / 100}') ;;
+    yade) share=$(grep -h YADE_LOOP_TIME "$rdir/out.txt" | awk -v t="$threads" '$8 != "" && $2 > 0 {print $8 / ($2 * t)}') ;;
+  esac
+  if [ -z "$share" ] && [ -n "$cpu" ]; then
+    share=$(python3 -c "print(f'{$cpu / ($wall * $threads):.4f}')")
+  fi
+  share=$(python3 -c "s = '$share'; print(f'{min(1.0, float(s)):.4f}' if s and float(s) > 0 else '')")
+  local rate="" crate=""
   [ -n "$loop" ] && rate=$(python3 -c "print(f'{$spheres * $steps / $loop:.4g}')")
-  echo "$SESSION,$(date -Is),$code,$(version "$code"),$variant,$n,$spheres,$threads,$parallel,$steps,$rep,$loop,$wall,$rate,$rss,$ss,$sw,$(convention "$code"),$status" >> "$CSV"
-  printf '%-8s N=%-5s %-9s t=%s steps=%-6s loop %8ss  %9s sphere-steps/s  %7s MB  contacts %s+%s  %s\n' \
-    "$variant" "$n" "$code" "$threads" "$steps" "${loop:--}" "${rate:--}" "${rss:--}" "${ss:--}" "${sw:--}" "$status" >&2
+  [ -n "$rate" ] && [ -n "$share" ] && crate=$(python3 -c "print(f'{$rate / $share:.4g}')")
+  echo "$SESSION,$(date -Is),$code,$(version "$code"),$variant,$n,$spheres,$threads,$parallel,$steps,$rep,$loop,$wall,$rate,$rss,$ss,$sw,$(convention "$code"),$status,$cpu,$load1,$share,$crate" >> "$CSV"
+  printf '%-8s N=%-5s %-9s t=%s steps=%-6s loop %8ss  %9s sphere-steps/s (%s per CPU s, share %s)  %7s MB  contacts %s+%s  load %s  %s\n' \
+    "$variant" "$n" "$code" "$threads" "$steps" "${loop:--}" "${rate:--}" "${crate:--}" "${share:--}" "${rss:--}" "${ss:--}" "${sw:--}" "$load1" "$status" >&2
 }
 
 # ---------------------------------------------------------------------------------------------- table
 print_table() { # [session]: best repetition per (variant, N, code, threads) from results.csv
   echo "Peer benchmark table ($CSV${1:+, session $1}); $(nproc) cores; M = 1e6 sphere-steps/s, best of the"
-  echo "repetitions (range in brackets); loop = the code's own step-loop timer; mass = clump mass convention"
+  echo "repetitions (range in brackets); loop = the code's own step-loop timer; share = CPU time / (loop time x"
+  echo "threads); M/CPU s = M / share (the comparable figure when other jobs share the machine); mass = clump"
+  echo "mass convention; load = 1-minute load average at the end of the run"
   python3 - "$CSV" "${1:-}" << 'EOF'
 import csv, sys
 groups = {}
@@ -244,22 +282,29 @@ for row in csv.DictReader(open(sys.argv[1])):
     groups.setdefault(key, []).append(row)
 conv = {"lammps": "sum", "liggghts": "union", "yade": "sum", "clumpkit": "union"}
 print(f"{'variant':8} {'N':>5} {'spheres':>7} {'code':9} {'thr':>3} {'steps':>6} {'loop s':>8} {'wall s':>8} "
-      f"{'M sph-st/s':>17} {'peak MB':>8} {'ss+sw contacts':>15} {'mass':5} {'reps':>4} status")
+      f"{'M sph-st/s':>17} {'share':>5} {'M/CPU s':>8} {'peak MB':>8} {'ss+sw contacts':>15} {'mass':5} "
+      f"{'load':>5} {'reps':>4} status")
 for key in sorted(groups, key=lambda k: (k[0] != "falling", k[1], k[2], k[3])):
     rows = groups[key]
     ok = [r for r in rows if r["status"] == "ok" and r["sphere_steps_per_s"]]
     if not ok:
         r = rows[-1]
         print(f"{key[0]:8} {key[1]:>5} {r['spheres']:>7} {key[2]:9} {key[3]:>3} {r['steps']:>6} {'-':>8} {'-':>8} "
-              f"{'-':>17} {'-':>8} {'-':>15} {conv.get(key[2], '?'):5} {len(rows):>4} {r['status']}")
+              f"{'-':>17} {'-':>5} {'-':>8} {'-':>8} {'-':>15} {conv.get(key[2], '?'):5} {'-':>5} {len(rows):>4} "
+              f"{r['status']}")
         continue
     rates = [float(r["sphere_steps_per_s"]) for r in ok]
     b = max(ok, key=lambda r: float(r["sphere_steps_per_s"]))
     rate = f"{max(rates) / 1e6:.2f}" + (f" ({min(rates) / 1e6:.2f}-{max(rates) / 1e6:.2f})" if len(ok) > 1 else "")
     contacts = f"{b['contacts_sphere_sphere'] or '-'}+{b['contacts_sphere_wall'] or '-'}"
+    share = b.get("loop_cpu_share") or ""
+    share = f"{float(share):.2f}" if share else "-"
+    crate = b.get("sphere_steps_per_cpu_s") or ""
+    crate = f"{float(crate) / 1e6:.2f}" if crate else "-"
+    load = b.get("load1") or "-"
     print(f"{key[0]:8} {key[1]:>5} {b['spheres']:>7} {key[2]:9} {key[3]:>3} {b['steps']:>6} "
-          f"{float(b['loop_s']):>8.2f} {float(b['wall_s']):>8.2f} {rate:>17} {b['peak_rss_mb']:>8} {contacts:>15} "
-          f"{conv.get(key[2], '?'):5} {len(rows):>4} ok")
+          f"{float(b['loop_s']):>8.2f} {float(b['wall_s']):>8.2f} {rate:>17} {share:>5} {crate:>8} "
+          f"{b['peak_rss_mb']:>8} {contacts:>15} {conv.get(key[2], '?'):5} {load:>5} {len(rows):>4} ok")
 EOF
 }
 

@@ -32,17 +32,17 @@ struct GenerateOptions {
   double min_radius = 0.0;        ///< absolute in mesh units (apps convert fractions of d_eq)
   std::uint64_t seed = 1;
   // Method-specific knobs (0 = method default).
-  int edt_div = 0;                ///< EDT: voxels along the longest side
-  double edt_overlap = 0.0;       ///< EDT: overlap in (0,1)
-  double ferellec_dmin = 0.0;     ///< Ferellec: minimum distance from sphere to surface points covered
-  double ferellec_pmax = 0.0;     ///< Ferellec: fraction of surface vertices to cover
+  int edt_div = 0;             ///< EDT: voxels along the longest side
+  double edt_overlap = 0.0;    ///< EDT: overlap in (0,1)
+  double ferellec_dmin = 0.0;  ///< Ferellec: minimum distance from sphere to surface points covered
+  double ferellec_pmax = 0.0;  ///< Ferellec: fraction of surface vertices to cover
   int threads = 1;
 };
 
 struct GenerateResult {
   Spheres spheres;
-  Metrics metrics;                 ///< measured with measure(), seconds = generation wall time
-  bool reached_max_spheres = false;///< the cap was reached before every target was met
+  Metrics metrics;                   ///< measured with measure(), seconds = generation wall time
+  bool reached_max_spheres = false;  ///< the cap was reached before every target was met
   std::vector<std::string> warnings;
 };
 

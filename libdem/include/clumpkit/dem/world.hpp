@@ -33,6 +33,29 @@ using WallId = std::int32_t;
 
 enum class ContactLaw { Linear, Hertz };
 
+/// Mastic (binder plus fines) between stones: a bond between member spheres of different clumps whose
+/// surface gap g = |x_j - x_i| - r_i - r_j is below the film thickness `gap`. It acts in addition to the
+/// stone contact law, on sphere pairs only (not on walls). The bond's normal displacement is the film's
+/// compression u_n = gap - g (> 0 squeezed), its shear displacement the integral of the tangential relative
+/// velocity since the bond formed; the bond breaks (state dropped) when g reaches `gap` again.
+///   Linear:  F_n = k_n u_n + c_n du_n/dt,  F_s = k_s u_s + c_s du_s/dt.
+///   Burgers: Maxwell (K_m, C_m) in series with Kelvin (K_k || C_k), separately in normal and shear;
+///            creep under a constant force F: u(t) = F [1/K_m + t/C_m + (1 - exp(-K_k t/C_k))/K_k].
+/// Constants are per member-sphere pair (N/m, N s/m), like the linear stone law. Two materials bond
+/// when both have a mastic model (the same one); constants mix as harmonic means, the gap as the mean.
+enum class MasticModel { None, Linear, Burgers };
+
+struct MasticDef {
+  MasticModel model = MasticModel::None;
+  double gap = 0.0;  ///< m, film thickness: bonds form below this surface gap
+  // Linear
+  double normal_stiffness = 0.0, shear_stiffness = 0.0;  ///< N/m
+  double normal_damping = 0.0, shear_damping = 0.0;      ///< N s/m (optional dashpots)
+  // Burgers, normal (n) and shear (s): Maxwell spring and dashpot, Kelvin spring and dashpot
+  double kn_maxwell = 0.0, cn_maxwell = 0.0, kn_kelvin = 0.0, cn_kelvin = 0.0;  ///< N/m, N s/m
+  double ks_maxwell = 0.0, cs_maxwell = 0.0, ks_kelvin = 0.0, cs_kelvin = 0.0;  ///< N/m, N s/m
+};
+
 struct MaterialDef {
   std::string name;
   double density = 2650.0;  ///< kg/m^3
@@ -45,6 +68,7 @@ struct MaterialDef {
   double restitution = 0.5;           ///< normal coefficient of restitution, sets the dashpot
   double rolling_friction = 0.0;      ///< EPSD rolling resistance coefficient, 0 = off
   double local_damping = 0.0;         ///< PFC local (non-viscous) damping, 0 = off
+  MasticDef mastic;                   ///< bond to other clumps across a thin film; model None = off
 };
 
 struct SphereDef {
@@ -119,6 +143,7 @@ struct StepStats {
   int bad_clump = -1;              ///< clump with the non-finite value or largest overlap
   bool rebuilt_neighbours = false;
   bool excessive_overlap = false;  ///< max_overlap_ratio exceeded WorldDef::max_overlap_ratio
+  int mastic_bonds = 0;            ///< sphere pairs held by a mastic bond (touching or not)
 };
 
 /// Wall-clock seconds spent in each stage of step(), summed since the world was made.
@@ -132,6 +157,9 @@ struct StageTimes {
 struct EnergyReport {
   double kinetic_translational = 0.0, kinetic_rotational = 0.0, potential_gravity = 0.0, elastic = 0.0;
   double dissipated_damping = 0.0, dissipated_friction = 0.0, wall_work = 0.0;
+  /// Parts of `elastic` and `dissipated_damping` held in / lost by mastic bonds (springs; dashpots and
+  /// the energy a breaking bond still held).
+  double mastic_elastic = 0.0, mastic_dissipated = 0.0;
   Vec3 momentum = Vec3::Zero();
   Vec3 angular_momentum = Vec3::Zero();  ///< about the world origin, spin plus orbital
   double total() const { return kinetic_translational + kinetic_rotational + potential_gravity + elastic; }
@@ -141,7 +169,7 @@ struct ContactInfo {
   ClumpId a = -1, b = -1;            ///< b = -1 - wall index for sphere-wall contacts
   int sphere_a = -1, sphere_b = -1;  ///< global member-sphere indices (sphere_b = -1 for walls)
   Vec3 point = Vec3::Zero();
-  Vec3 force = Vec3::Zero();  ///< force on a
+  Vec3 force = Vec3::Zero();  ///< force on a (stone contact plus any mastic bond of the pair)
   double overlap = 0.0;
 };
 

@@ -1,0 +1,376 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Mastic bonds against closed forms: Burger's creep under a constant normal and shear force
+// (u = F [1/K_m + t/C_m + (1 - exp(-K_k t/C_k))/K_k]), Burger's stress relaxation under a held
+// compression (two exponentials of the Burger's ODE), linear static forces k * displacement, energy
+// dissipated with the right sign and balanced, bit-for-bit checkpoints and thread independence.
+#include <gtest/gtest.h>
+
+#include <clumpkit/dem/scene_json.hpp>
+#include <clumpkit/dem/world.hpp>
+
+#include <cmath>
+#include <sstream>
+
+#include "scenarios/box_scene.hpp"
+
+namespace dem = clumpkit::dem;
+using dem::Vec3;
+
+namespace {
+
+constexpr double kR = 1e-3;    // sphere radius, m
+constexpr double kGap = 5e-4;  // mastic film, m
+
+dem::MasticDef burgers() {
+  dem::MasticDef x;
+  x.model = dem::MasticModel::Burgers;
+  x.gap = kGap;
+  x.kn_maxwell = 1e4;  // tau_m = C_m / K_m = 0.1 s
+  x.cn_maxwell = 1e3;
+  x.kn_kelvin = 1e4;  // tau_k = 10 ms
+  x.cn_kelvin = 1e2;
+  x.ks_maxwell = 2e5;  // tau_m = 20 ms
+  x.cs_maxwell = 4e3;
+  x.ks_kelvin = 1e5;  // tau_k = 10 ms
+  x.cs_kelvin = 1e3;
+  return x;
+}
+
+dem::MasticDef linear() {
+  dem::MasticDef x;
+  x.model = dem::MasticModel::Linear;
+  x.gap = kGap;
+  x.normal_stiffness = 2e4;
+  x.shear_stiffness = 1e4;
+  return x;
+}
+
+double creep(double force, double km, double cm, double kk, double ck, double t) {
+  return force * (1.0 / km + t / cm + (1.0 - std::exp(-kk * t / ck)) / kk);
+}
+
+/// Two single-sphere clumps on the x axis with a surface gap `gap0`. `mass` > 0 gives both that mass and
+/// a huge moment of inertia (no spin); otherwise rock density.
+struct Pair {
+  dem::World world;
+  Pair(const dem::MasticDef& mastic, double gap0, double dt, double mass, double local_damping = 0.0,
+       Vec3 v0 = Vec3::Zero(), double restitution = 1.0)
+      : world([&] {
+          dem::WorldDef def;
+          def.gravity = Vec3::Zero();
+          def.time_step = dt;
+          return def;
+        }()) {
+    dem::MaterialDef m;
+    m.normal_stiffness = 1e5;
+    m.tangential_stiffness = 0.0;
+    m.friction = 0.0;
+    m.restitution = restitution;
+    m.local_damping = local_damping;
+    m.mastic = mastic;
+    world.addMaterial(m);
+    dem::ClumpShapeDef shape;
+    shape.spheres.push_back({Vec3::Zero(), kR});
+    if (mass > 0.0) {
+      shape.mass = mass;
+      shape.inertia = dem::Mat3::Identity() * 1e3;
+    }
+    world.addShape(shape);
+    dem::ClumpDef c;
+    c.velocity = v0;
+    world.addClump(c);
+    c.position = Vec3(2.0 * kR + gap0, 0.0, 0.0);
+    c.velocity = -v0;
+    world.addClump(c);
+  }
+  double gap() const { return (world.position(1) - world.position(0)).norm() - 2.0 * kR; }
+  double compression() const { return kGap - gap(); }
+};
+
+}  // namespace
+
+// A step load F pushes the spheres into the film; light spheres with local damping follow the bond
+// quasi-statically, so the film compression is the Burger's creep curve.
+TEST(BurgersMastic, NormalCreepMatchesClosedForm) {
+  const dem::MasticDef x = burgers();
+  const double dt = 2e-7, force = 1.0;
+  Pair rig(x, kGap, dt, 1e-7, 0.7);
+  rig.world.setExternalLoad(0, Vec3(force, 0, 0), Vec3::Zero());
+  rig.world.setExternalLoad(1, Vec3(-force, 0, 0), Vec3::Zero());
+  int checked = 0;
+  for (const double t : {0.005, 0.01, 0.02, 0.04}) {
+    while (rig.world.time() < t - 0.5 * dt) rig.world.step();
+    const double expected = creep(force, x.kn_maxwell, x.cn_maxwell, x.kn_kelvin, x.cn_kelvin, t);
+    EXPECT_NEAR(rig.compression(), expected, 2e-3 * expected) << "t = " << t;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 4);
+  // The film is squeezed but the stones have not touched: the mastic alone carries the load.
+  EXPECT_GT(rig.gap(), 0.0);
+  EXPECT_EQ(rig.world.step().contacts, 0);
+  EXPECT_EQ(rig.world.step().mastic_bonds, 1);
+}
+
+// Shear creep: a small normal load keeps the bond, a 10x larger shear load creeps with the shear constants.
+// The line of centres turns by u_s / d ~ 1e-2, so the normal load leaks ~1e-3 of the shear load.
+TEST(BurgersMastic, ShearCreepMatchesClosedForm) {
+  const dem::MasticDef x = burgers();
+  const double dt = 2e-7, fn = 0.1, fs = 1.0;
+  Pair rig(x, kGap, dt, 1e-7, 0.7);
+  rig.world.setExternalLoad(0, Vec3(fn, -fs, 0), Vec3::Zero());
+  rig.world.setExternalLoad(1, Vec3(-fn, fs, 0), Vec3::Zero());
+  for (const double t : {0.005, 0.01, 0.02, 0.04}) {
+    while (rig.world.time() < t - 0.5 * dt) rig.world.step();
+    const double shear = rig.world.position(1).y() - rig.world.position(0).y();
+    const double expected = creep(fs, x.ks_maxwell, x.cs_maxwell, x.ks_kelvin, x.cs_kelvin, t);
+    EXPECT_NEAR(shear, expected, 4e-3 * expected) << "t = " << t;
+  }
+  EXPECT_GT(rig.compression(), 0.0);
+}
+
+// Held compression u0 (spheres too heavy to move): F(t) = u0 / A [(q1 - q2 r1) e^{-r1 t} -
+// (q1 - q2 r2) e^{-r2 t}] from the Burger's ODE F + p1 F' + p2 F'' = q1 u' + q2 u''.
+TEST(BurgersMastic, StressRelaxationMatchesClosedForm) {
+  const dem::MasticDef x = burgers();
+  const double km = x.kn_maxwell, cm = x.cn_maxwell, kk = x.kn_kelvin, ck = x.cn_kelvin;
+  const double p1 = cm / km + cm / kk + ck / kk, p2 = cm * ck / (km * kk), q1 = cm, q2 = cm * ck / kk;
+  const double a = std::sqrt(p1 * p1 - 4.0 * p2);
+  const double r1 = (p1 - a) / (2.0 * p2), r2 = (p1 + a) / (2.0 * p2);
+  const double u0 = 1e-4, dt = 1e-5;
+  Pair rig(x, kGap - u0, dt, 1e9);
+  auto expected = [&](double t) {
+    return u0 / a * ((q1 - q2 * r1) * std::exp(-r1 * t) - (q1 - q2 * r2) * std::exp(-r2 * t));
+  };
+  EXPECT_NEAR(rig.world.force(1).x(), km * u0, 1e-3 * km * u0);  // instantaneous: the Maxwell spring
+  double last = rig.world.force(1).x();
+  for (const double t : {0.002, 0.01, 0.05, 0.2, 0.5}) {
+    while (rig.world.time() < t - 0.5 * dt) rig.world.step();
+    const double f = rig.world.force(1).x();
+    EXPECT_NEAR(f, expected(t), 2e-3 * km * u0) << "t = " << t;
+    EXPECT_LT(f, last);  // relaxes monotonically
+    last = f;
+  }
+  EXPECT_LT(last, 0.05 * km * u0);
+  EXPECT_NEAR(rig.compression(), u0, 1e-9);
+}
+
+TEST(LinearMastic, StaticForcesAreStiffnessTimesDisplacement) {
+  const dem::MasticDef x = linear();
+  const double u = 2e-4;
+  {
+    Pair rig(x, kGap - u, 1e-5, 1e9);
+    EXPECT_NEAR(rig.world.force(0).x(), -x.normal_stiffness * u, 1e-9);
+    EXPECT_NEAR(rig.world.force(1).x(), x.normal_stiffness * u, 1e-9);
+    const auto e = rig.world.energy();
+    EXPECT_NEAR(e.mastic_elastic, 0.5 * x.normal_stiffness * u * u, 1e-15);
+    EXPECT_DOUBLE_EQ(e.elastic, e.mastic_elastic);  // stones do not touch
+    EXPECT_TRUE(rig.world.contacts().empty());
+  }
+  {
+    // Slide sphere 1 along y at constant speed (it is too heavy to be slowed): F_s = k_s * slip.
+    Pair rig(x, kGap - u, 1e-5, 1e9);
+    rig.world.setVelocity(1, Vec3(0, 1e-3, 0), Vec3::Zero());
+    for (int s = 0; s < 100; ++s) rig.world.step();
+    const double slip = rig.world.position(1).y() - rig.world.position(0).y();
+    EXPECT_NEAR(slip, 1e-6, 1e-12);
+    // The line of centres has turned by slip / d: split the force along it and across it.
+    const Vec3 n = (rig.world.position(1) - rig.world.position(0)).normalized();
+    const Vec3 f = rig.world.force(1);
+    const Vec3 shear = f - f.dot(n) * n;
+    EXPECT_NEAR(f.dot(n), x.normal_stiffness * rig.compression(), 1e-9 * x.normal_stiffness * u);
+    EXPECT_NEAR(shear.norm(), x.shear_stiffness * slip, 1e-6 * x.shear_stiffness * slip);
+    EXPECT_LT(shear.y(), 0.0);  // against the slip
+    EXPECT_EQ(rig.world.force(0), Vec3(-f));
+  }
+  {
+    // Beyond the film there is no bond.
+    Pair rig(x, kGap * 1.01, 1e-5, 1e9);
+    EXPECT_EQ(rig.world.force(0).x(), 0.0);
+    EXPECT_EQ(rig.world.energy().mastic_elastic, 0.0);
+  }
+}
+
+// Spheres fly into the film: the dashpots take energy (never give it back) and the books balance. A
+// linear dashpot switches on and off with a jump in force, which costs O(c v^2 dt) of balance each time.
+void expectDissipatesAndBalances(const dem::MasticDef& x, double tolerance) {
+  const double dt = 2e-7;
+  Pair rig(x, 2.0 * kGap, dt, 0.0, 0.0, Vec3(0.05, 0, 0));
+  const double e0 = rig.world.energy().total();
+  double last = 0.0, worst = 0.0;
+  bool bonded = false;
+  for (int s = 0; s < 100000; ++s) {
+    bonded |= rig.world.step().mastic_bonds > 0;
+    const auto e = rig.world.energy();
+    EXPECT_GE(e.mastic_dissipated, last - 1e-12 * e0) << "step " << s;
+    last = e.mastic_dissipated;
+    worst = std::max(worst, std::abs(e.total() + e.dissipated_damping + e.dissipated_friction - e0));
+  }
+  EXPECT_TRUE(bonded);
+  EXPECT_GT(last, 0.05 * e0);
+  EXPECT_DOUBLE_EQ(rig.world.energy().dissipated_damping, last);  // stones are elastic here
+  EXPECT_LT(worst, tolerance * e0);
+}
+
+TEST(BurgersMastic, DissipatesEnergyAndBalancesTheBooks) {
+  dem::MasticDef x = burgers();
+  x.cn_maxwell = 2.0;
+  x.cn_kelvin = 0.5;
+  expectDissipatesAndBalances(x, 2e-3);
+}
+
+TEST(LinearMastic, DashpotDissipatesEnergyAndBalancesTheBooks) {
+  dem::MasticDef x = linear();
+  x.normal_damping = 0.2;
+  x.shear_damping = 0.1;
+  expectDissipatesAndBalances(x, 2e-2);
+}
+
+TEST(Mastic, RejectsBadDefinitions) {
+  dem::World w;
+  dem::MaterialDef m;
+  m.mastic = burgers();
+  m.mastic.cn_kelvin = 0.0;
+  EXPECT_THROW(w.addMaterial(m), dem::Error);
+  m.mastic = burgers();
+  m.mastic.gap = -1.0;
+  EXPECT_THROW(w.addMaterial(m), dem::Error);
+  m.mastic = burgers();
+  w.addMaterial(m);
+  m.mastic = linear();
+  try {
+    w.addMaterial(m);
+    ADD_FAILURE() << "two mastic models in one scene were accepted";
+  } catch (const dem::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("mastic model"), std::string::npos) << e.what();
+  }
+}
+
+namespace {
+
+clumpkit::test::BoxSceneOptions masticBox(int threads) {
+  clumpkit::test::BoxSceneOptions o;
+  o.clumps = 80;
+  o.time_step = 5e-6;
+  o.threads = threads;
+  o.mastic = burgers();
+  o.mastic.gap = 2e-4;
+  o.mastic.cn_maxwell = 5.0;
+  o.mastic.cn_kelvin = 1.0;
+  return o;
+}
+
+}  // namespace
+
+TEST(Mastic, CheckpointContinuesBitForBit) {
+  const auto o = masticBox(1);
+  const int n = 400;
+  dem::World straight = clumpkit::test::makeBoxScene(o);
+  for (int s = 0; s < 2 * n; ++s) straight.step();
+
+  dem::World first = clumpkit::test::makeBoxScene(o);
+  int bonds = 0;
+  for (int s = 0; s < n; ++s) bonds = first.step().mastic_bonds;
+  EXPECT_GT(bonds, 5);  // the checkpoint carries bond state
+  std::stringstream buffer;
+  first.saveCheckpoint(buffer);
+  dem::World resumed = clumpkit::test::makeBoxScene(o);
+  resumed.loadCheckpoint(buffer);
+  EXPECT_EQ(resumed.energy().mastic_elastic, first.energy().mastic_elastic);
+  for (int s = 0; s < n; ++s) resumed.step();
+  EXPECT_EQ(clumpkit::test::stateHash(straight), clumpkit::test::stateHash(resumed));
+  const auto ea = straight.energy(), eb = resumed.energy();
+  EXPECT_EQ(ea.mastic_elastic, eb.mastic_elastic);
+  EXPECT_EQ(ea.mastic_dissipated, eb.mastic_dissipated);
+  EXPECT_GT(ea.mastic_dissipated, 0.0);
+  for (int c = 0; c < straight.numClumps(); ++c) ASSERT_EQ(straight.position(c), resumed.position(c));
+
+  // A checkpoint of a mastic scene does not load into the same scene without mastic.
+  clumpkit::test::BoxSceneOptions plain = o;
+  plain.mastic = dem::MasticDef{};
+  dem::World other = clumpkit::test::makeBoxScene(plain);
+  std::stringstream again;
+  first.saveCheckpoint(again);
+  EXPECT_THROW(other.loadCheckpoint(again), dem::Error);
+}
+
+TEST(Mastic, SameTrajectoryOnOneAndTwoThreads) {
+  dem::World one = clumpkit::test::makeBoxScene(masticBox(1));
+  dem::World two = clumpkit::test::makeBoxScene(masticBox(2));
+  for (int s = 0; s < 200; ++s) {
+    one.step();
+    two.step();
+  }
+  EXPECT_EQ(clumpkit::test::stateHash(one), clumpkit::test::stateHash(two));
+}
+
+namespace {
+
+std::string sceneWithMastic(const std::string& mastic) {
+  return R"({"time_step": 1e-5, "steps": 10,
+    "materials": {"stone": {"density": 2650, "normal_stiffness": 1e6, "mastic": )" +
+         mastic + R"(}},
+    "templates": {"b": {"spheres": [{"center": [0, 0, 0], "radius": 0.01}]}},
+    "clumps": [{"template": "b", "material": "stone", "position": [0, 0, 0.05]}]})";
+}
+
+std::string sceneError(const std::string& mastic) {
+  try {
+    dem::parseScene(sceneWithMastic(mastic), "scene.json", ".");
+  } catch (const dem::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Mastic, SceneJsonReadsTheKeysAndNamesBadFields) {
+  const dem::Scene scene = dem::parseScene(
+      sceneWithMastic(R"({"model": "burgers", "gap": 2e-4, "kn_maxwell": 3e4, "cn_maxwell": 60,
+                          "kn_kelvin": 1e4, "cn_kelvin": 7, "cs_kelvin": 2, "shear_ratio": 0.25})"),
+      "scene.json", ".");
+  ASSERT_EQ(scene.materials.size(), 1u);
+  const dem::MasticDef& x = scene.materials[0].mastic;
+  EXPECT_EQ(x.model, dem::MasticModel::Burgers);
+  EXPECT_EQ(x.gap, 2e-4);
+  EXPECT_EQ(x.kn_maxwell, 3e4);
+  EXPECT_EQ(x.cn_maxwell, 60.0);
+  EXPECT_EQ(x.kn_kelvin, 1e4);
+  EXPECT_EQ(x.cn_kelvin, 7.0);
+  EXPECT_EQ(x.ks_maxwell, 0.25 * 3e4);  // shear_ratio x normal when not given
+  EXPECT_EQ(x.cs_maxwell, 0.25 * 60.0);
+  EXPECT_EQ(x.ks_kelvin, 0.25 * 1e4);
+  EXPECT_EQ(x.cs_kelvin, 2.0);  // given
+  dem::World world = dem::buildWorld(scene);
+  EXPECT_EQ(world.numClumps(), 1);
+
+  const dem::Scene lin = dem::parseScene(
+      sceneWithMastic(R"({"model": "linear", "gap": 1e-4, "normal_stiffness": 5e4, "normal_damping": 2})"),
+      "scene.json", ".");
+  EXPECT_EQ(lin.materials[0].mastic.model, dem::MasticModel::Linear);
+  EXPECT_EQ(lin.materials[0].mastic.shear_stiffness, 0.5 * 5e4);
+  EXPECT_EQ(lin.materials[0].mastic.shear_damping, 0.5 * 2.0);
+
+  const struct {
+    const char* mastic;
+    const char* pointer;
+  } bad[] = {
+      {R"({"model": "kelvin", "gap": 1e-4})", "/materials/stone/mastic/model"},
+      {R"({"gap": 1e-4})", "/materials/stone/mastic/model"},
+      {R"({"model": "linear", "normal_stiffness": 5e4})", "/materials/stone/mastic/gap"},
+      {R"({"model": "linear", "gap": 1e-4, "normal_stiffness": 5e4, "kn_maxwell": 1})",
+       "/materials/stone/mastic/kn_maxwell"},
+      {R"({"model": "burgers", "gap": 1e-4, "kn_maxwell": 1, "cn_maxwell": -1, "kn_kelvin": 1,
+          "cn_kelvin": 1})",
+       "/materials/stone/mastic/cn_maxwell"},
+      {R"({"model": "burgers", "gap": 1e-4, "kn_maxwell": 1, "cn_maxwell": 1, "kn_kelvin": 1})",
+       "/materials/stone/mastic/cn_kelvin"},
+      {R"({"model": "none", "gap": 1e-4})", "/materials/stone/mastic/gap"},
+      {R"("burgers")", "/materials/stone/mastic"},
+  };
+  for (const auto& b : bad) {
+    const std::string message = sceneError(b.mastic);
+    EXPECT_NE(message.find(std::string("scene.json: ") + b.pointer), std::string::npos)
+        << b.mastic << " -> " << message;
+  }
+}
