@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // clumpkit compact: bad mixtures exit 2 naming the field; a small gyratory run keeps the gradation's class
 // masses, compacts monotonically and reports air voids consistent with its height and volumes.
+#include "compact_support.hpp"
 #include "support.hpp"
 
 #include <nlohmann/json.hpp>
@@ -13,52 +14,13 @@
 
 namespace {
 
+using clumpkit::test::BadCase;
+using clumpkit::test::readCsv;
 using clumpkit::test::runClumpkit;
 using clumpkit::test::scratchDir;
+using clumpkit::test::smallMixture;
+using clumpkit::test::writeMixture;
 using nlohmann::json;
-
-json smallMixture() {
-  return json::parse(R"({
-    "gradation": {"sieves_mm": [9.5, 6.3, 4.75], "passing_percent": [100, 50, 0]},
-    "shapes": "spheres",
-    "cutoff_mm": 4.75,
-    "mould": {"diameter_mm": 30},
-    "specimen": {"mass_g": 12},
-    "stone": {"density": 2650, "normal_stiffness": 2e6, "tangential_stiffness": 1e6, "friction": 0.5,
-              "restitution": 0.3, "local_damping": 0.3},
-    "procedure": {"type": "gyratory", "gyrations": 6, "pressure_kpa": 600, "period_s": 0.02,
-                  "n_ini": 2, "n_des": 6, "n_max": 6},
-    "volumetrics": {"gmm": 2.45},
-    "settle": {"kinetic_energy_per_stone": 1e-7, "max_s": 0.15},
-    "output": {"vtu": false},
-    "seed": 3
-  })");
-}
-
-std::string writeMixture(const std::filesystem::path& dir, const json& mixture) {
-  const auto path = dir / "mixture.json";
-  std::ofstream(path) << mixture.dump(2);
-  return path.string();
-}
-
-std::vector<std::vector<double>> readCsv(const std::filesystem::path& path, std::string* header) {
-  std::ifstream in(path);
-  std::getline(in, *header);
-  std::vector<std::vector<double>> rows;
-  for (std::string line; std::getline(in, line);) {
-    std::vector<double> row;
-    std::stringstream cells(line);
-    for (std::string cell; std::getline(cells, cell, ',');) row.push_back(std::stod(cell));
-    rows.push_back(row);
-  }
-  return rows;
-}
-
-struct BadCase {
-  const char* name;
-  const char* pointer;  // JSON pointer the message must name
-  void (*edit)(json&);
-};
 
 TEST(Compact, BadMixturesExitTwoAndNameTheField) {
   const BadCase cases[] = {
@@ -78,17 +40,7 @@ TEST(Compact, BadMixturesExitTwoAndNameTheField) {
       {"unknown key", "/stone/densty", [](json& m) { m["stone"]["densty"] = 2650; }},
       {"empty library", "/shapes", [](json& m) { m["shapes"] = "empty_library"; }},
   };
-  for (const auto& c : cases) {
-    const auto dir = scratchDir(std::string("compact_bad_") + std::to_string(&c - cases));
-    std::filesystem::create_directories(dir / "empty_library");
-    json mixture = smallMixture();
-    c.edit(mixture);
-    const auto result =
-        runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
-    EXPECT_EQ(result.exit_code, 2) << c.name << ": " << result.output;
-    EXPECT_NE(result.output.find(c.pointer), std::string::npos) << c.name << ": " << result.output;
-    EXPECT_FALSE(std::filesystem::exists(dir / "out" / "summary.json")) << c.name;
-  }
+  clumpkit::test::expectMixturesRefused("compact_bad", smallMixture(), cases);
 }
 
 TEST(Compact, SmallGyratoryRunIsConsistent) {

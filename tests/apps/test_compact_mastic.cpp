@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // clumpkit compact with a mastic film between the stones: a small gyratory run with the Burger's law
 // finishes and compacts; bad mastic keys exit 2 naming the JSON path of the field.
+#include "compact_support.hpp"
 #include "support.hpp"
 
 #include <nlohmann/json.hpp>
@@ -12,41 +13,19 @@
 
 namespace {
 
+using clumpkit::test::BadCase;
 using clumpkit::test::runClumpkit;
 using clumpkit::test::scratchDir;
+using clumpkit::test::smallMixture;
+using clumpkit::test::writeMixture;
 using nlohmann::json;
 
 json masticMixture() {
-  return json::parse(R"({
-    "gradation": {"sieves_mm": [9.5, 6.3, 4.75], "passing_percent": [100, 50, 0]},
-    "shapes": "spheres",
-    "cutoff_mm": 4.75,
-    "mould": {"diameter_mm": 30},
-    "specimen": {"mass_g": 12},
-    "stone": {"density": 2650, "normal_stiffness": 2e6, "tangential_stiffness": 1e6, "friction": 0.5,
-              "restitution": 0.3, "local_damping": 0.3},
-    "mastic": {"model": "burgers", "gap_mm": 0.3, "kn_maxwell": 2e5, "cn_maxwell": 400, "kn_kelvin": 2e5,
-               "cn_kelvin": 40, "shear_ratio": 0.4},
-    "procedure": {"type": "gyratory", "gyrations": 6, "pressure_kpa": 600, "period_s": 0.02,
-                  "n_ini": 2, "n_des": 6, "n_max": 6},
-    "volumetrics": {"gmm": 2.45},
-    "settle": {"kinetic_energy_per_stone": 1e-7, "max_s": 0.15},
-    "output": {"vtu": false},
-    "seed": 3
-  })");
+  json m = smallMixture();
+  m["mastic"] = {{"model", "burgers"}, {"gap_mm", 0.3},   {"kn_maxwell", 2e5}, {"cn_maxwell", 400},
+                 {"kn_kelvin", 2e5},   {"cn_kelvin", 40}, {"shear_ratio", 0.4}};
+  return m;
 }
-
-std::string writeMixture(const std::filesystem::path& dir, const json& mixture) {
-  const auto path = dir / "mixture.json";
-  std::ofstream(path) << mixture.dump(2);
-  return path.string();
-}
-
-struct BadCase {
-  const char* name;
-  const char* pointer;  // JSON pointer the message must name
-  void (*edit)(json&);
-};
 
 TEST(CompactMastic, BadMasticKeysExitTwoAndNameTheField) {
   const BadCase cases[] = {
@@ -68,16 +47,7 @@ TEST(CompactMastic, BadMasticKeysExitTwoAndNameTheField) {
        }},
       {"not an object", "/mastic", [](json& m) { m["mastic"] = "burgers"; }},
   };
-  for (const auto& c : cases) {
-    const auto dir = scratchDir(std::string("compact_mastic_bad_") + std::to_string(&c - cases));
-    json mixture = masticMixture();
-    c.edit(mixture);
-    const auto result =
-        runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
-    EXPECT_EQ(result.exit_code, 2) << c.name << ": " << result.output;
-    EXPECT_NE(result.output.find(c.pointer), std::string::npos) << c.name << ": " << result.output;
-    EXPECT_FALSE(std::filesystem::exists(dir / "out" / "summary.json")) << c.name;
-  }
+  clumpkit::test::expectMixturesRefused("compact_mastic_bad", masticMixture(), cases);
 }
 
 TEST(CompactMastic, SmallBurgersRunFinishesAndCompacts) {

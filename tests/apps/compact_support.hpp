@@ -1,0 +1,82 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Shared pieces of the `clumpkit compact` tests: a small, fast mixture, writing it, reading result CSVs.
+#pragma once
+
+#include "support.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace clumpkit::test {
+
+using nlohmann::json;
+
+/// Two classes of 4.75-9.5 mm spheres in a 30 mm mould, 6 fast gyrations: a run of about a second.
+inline json smallMixture() {
+  return json::parse(R"({
+    "gradation": {"sieves_mm": [9.5, 6.3, 4.75], "passing_percent": [100, 50, 0]},
+    "shapes": "spheres",
+    "cutoff_mm": 4.75,
+    "mould": {"diameter_mm": 30},
+    "specimen": {"mass_g": 12},
+    "stone": {"density": 2650, "normal_stiffness": 2e6, "tangential_stiffness": 1e6, "friction": 0.5,
+              "restitution": 0.3, "local_damping": 0.3},
+    "procedure": {"type": "gyratory", "gyrations": 6, "pressure_kpa": 600, "period_s": 0.02,
+                  "n_ini": 2, "n_des": 6, "n_max": 6},
+    "volumetrics": {"gmm": 2.45},
+    "settle": {"kinetic_energy_per_stone": 1e-7, "max_s": 0.15},
+    "output": {"vtu": false},
+    "seed": 3
+  })");
+}
+
+inline std::string writeMixture(const std::filesystem::path& dir, const json& mixture) {
+  const auto path = dir / "mixture.json";
+  std::ofstream(path) << mixture.dump(2);
+  return path.string();
+}
+
+inline std::vector<std::vector<double>> readCsv(const std::filesystem::path& path, std::string* header) {
+  std::ifstream in(path);
+  std::getline(in, *header);
+  std::vector<std::vector<double>> rows;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<double> row;
+    std::stringstream cells(line);
+    for (std::string cell; std::getline(cells, cell, ',');) row.push_back(std::stod(cell));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+struct BadCase {
+  const char* name;
+  const char* pointer;  // JSON pointer the message must name
+  void (*edit)(json&);
+};
+
+/// Runs `compact` on `base` edited by each case: exit 2, the message names the case's JSON pointer, and no
+/// summary is written. Each case gets its own scratch folder (holding an empty "empty_library" folder).
+template <size_t N>
+void expectMixturesRefused(const std::string& name, const json& base, const BadCase (&cases)[N]) {
+  for (size_t i = 0; i < N; ++i) {
+    const BadCase& c = cases[i];
+    const auto dir = scratchDir(name + "_" + std::to_string(i));
+    std::filesystem::create_directories(dir / "empty_library");
+    json mixture = base;
+    c.edit(mixture);
+    const auto result =
+        runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
+    EXPECT_EQ(result.exit_code, 2) << c.name << ": " << result.output;
+    EXPECT_NE(result.output.find(c.pointer), std::string::npos) << c.name << ": " << result.output;
+    EXPECT_FALSE(std::filesystem::exists(dir / "out" / "summary.json")) << c.name;
+  }
+}
+
+}  // namespace clumpkit::test
