@@ -28,14 +28,16 @@ void setupCompact(CLI::App& sub) {
   sub.add_option("--threads", args->threads, "Threads for the dynamics")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
-  sub.add_option("--resume", args->resume, "Checkpoint to continue from");
+  sub.add_option("--resume", args->resume,
+                 "Continue a gyratory compaction from OUTDIR/checkpoint.bin of an earlier run of the same "
+                 "mixture\n(the gyration counts may grow)");
   sub.callback([args] {
     if (!std::filesystem::exists(args->mixture)) throw InputError(args->mixture + ": no such mixture file");
-    if (!args->resume.empty()) throw InputError("--resume: resuming a compaction is not supported yet");
     const MixtureConfig config = loadMixture(args->mixture);
     CompactionOptions options;
     options.output_dir = args->output;
     options.threads = args->threads;
+    options.resume = args->resume;
     const auto rows = runCompaction(config, options);
     std::printf("compact: %zu rows; final height %.2f mm, air voids %.2f %%\n", rows.size(),
                 rows.back().height_mm, 100.0 * rows.back().air_voids);

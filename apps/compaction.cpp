@@ -23,12 +23,15 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 #include <unordered_map>
 
 namespace clumpkit::app {
@@ -468,6 +471,103 @@ void volumetricsAt(const SpecimenVolumes& v, double mould_diameter_mm, double he
   if (air_voids) *air_voids = 1.0 - filled;
 }
 
+/// A gyratory compaction's checkpoint: where the run was and what it had measured, then the world's
+/// own bit-for-bit checkpoint. Written after the load ramp and after every gyration.
+struct CompactionCheckpoint {
+  std::string fingerprint;  ///< MixtureConfig::fingerprint of the run that wrote it
+  int gyrations_done = 0;
+  double gyration_start = 0.0;  ///< simulated time at which the gyrations began, s
+  std::int64_t settled_at = 0;
+  double settled_top = 0.0, settled_core_fraction = 0.0;
+  std::vector<CompactionRow> rows;
+};
+
+constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 1";
+constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
+constexpr double kPlatenMaxSpeed = 0.2;  ///< m/s: the servo platen's speed cap
+
+// Row values as C99 hex floats: exact, and NaN (a row without contacts) survives, which JSON numbers lack.
+std::string exactNumber(double v) {
+  char text[48];
+  std::snprintf(text, sizeof text, "%a", v);
+  return text;
+}
+
+double exactNumber(const nlohmann::json& j) {
+  const std::string text = j.get<std::string>();
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end != '\0') throw std::invalid_argument("bad number '" + text + "'");
+  return v;
+}
+
+void writeCompactionCheckpoint(const fs::path& path, const CompactionCheckpoint& c, const dem::World& world) {
+  nlohmann::json j;
+  j["fingerprint"] = c.fingerprint;
+  j["gyrations_done"] = c.gyrations_done;
+  j["gyration_start"] = exactNumber(c.gyration_start);
+  j["settled_at"] = c.settled_at;
+  j["settled_top"] = exactNumber(c.settled_top);
+  j["settled_core_fraction"] = exactNumber(c.settled_core_fraction);
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& r : c.rows)
+    rows.push_back({r.gyration, exactNumber(r.time), exactNumber(r.height_mm), exactNumber(r.solid_fraction),
+                    exactNumber(r.gmm_percent), exactNumber(r.air_voids), exactNumber(r.coordination_number),
+                    exactNumber(r.mean_contact_force)});
+  j["rows"] = rows;
+  std::ostringstream out;
+  out << kCompactCheckpointMagic << '\n' << j.dump() << '\n';
+  world.saveCheckpoint(out);
+  clump::writeFileAtomically(path.string(), out.str());
+}
+
+/// Reads a checkpoint into `c` and `world` (built from the same mixture); throws InputError naming the
+/// file when it is missing, damaged or from another mixture.
+void readCompactionCheckpoint(const std::string& path, const MixtureConfig& config, CompactionCheckpoint* c,
+                              dem::World& world) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": --resume: cannot open the checkpoint");
+  std::string magic, header;
+  std::getline(in, magic);
+  std::getline(in, header);
+  if (magic != kCompactCheckpointMagic) throw InputError(path + ": --resume: not a compaction checkpoint");
+  try {
+    const nlohmann::json j = nlohmann::json::parse(header);
+    c->fingerprint = j.at("fingerprint").get<std::string>();
+    c->gyrations_done = j.at("gyrations_done").get<int>();
+    c->gyration_start = exactNumber(j.at("gyration_start"));
+    c->settled_at = j.at("settled_at").get<std::int64_t>();
+    c->settled_top = exactNumber(j.at("settled_top"));
+    c->settled_core_fraction = exactNumber(j.at("settled_core_fraction"));
+    for (const auto& r : j.at("rows")) {
+      CompactionRow row;
+      row.gyration = r.at(0).get<int>();
+      row.time = exactNumber(r.at(1));
+      row.height_mm = exactNumber(r.at(2));
+      row.solid_fraction = exactNumber(r.at(3));
+      row.gmm_percent = exactNumber(r.at(4));
+      row.air_voids = exactNumber(r.at(5));
+      row.coordination_number = exactNumber(r.at(6));
+      row.mean_contact_force = exactNumber(r.at(7));
+      c->rows.push_back(row);
+    }
+  } catch (const std::exception& e) {  // JSON errors and bad numbers
+    throw InputError(path + ": --resume: damaged checkpoint header: " + e.what());
+  }
+  if (c->fingerprint != config.fingerprint)
+    throw InputError(path +
+                     ": --resume: the checkpoint was written for another mixture (only the gyration "
+                     "counts and the outputs may change between the runs)");
+  if (c->gyrations_done > config.procedure.gyrations)
+    throw InputError(config.file + ": /procedure/gyrations: the checkpoint has already done " +
+                     std::to_string(c->gyrations_done) + " gyrations");
+  try {
+    world.loadCheckpoint(in);
+  } catch (const dem::Error& e) {
+    throw InputError(path + ": --resume: " + e.what());
+  }
+}
+
 std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const CompactionOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
   const fs::path out(options.output_dir);
@@ -531,6 +631,15 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   dem::WorldDef wd;
   wd.gravity = Vec3(0, 0, -9.81);
   wd.time_step = config.time_step;
+  wd.time_step_safety = config.time_step_safety;
+  // A poured column falls fast and a precessing mould sweeps the whole specimen, so rebuilds dominate
+  // with libdem's default skin (0.2 of the smallest radius); half the smallest member radius lists a few
+  // more pairs but rebuilds about 2.5 times less often (same results: the skin only changes the work).
+  double smallest_radius = std::numeric_limits<double>::infinity();
+  for (const Stone& s : stones)
+    for (const auto& sp : library[static_cast<size_t>(s.size_class)][static_cast<size_t>(s.shape)].spheres)
+      smallest_radius = std::min(smallest_radius, sp.radius * s.scale);
+  if (std::isfinite(smallest_radius)) wd.verlet_skin = 0.5 * smallest_radius;
   wd.threads = options.threads;
   dem::World world(wd);
   dem::MaterialDef stone_def = config.stone;
@@ -588,10 +697,25 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   frames.energy = false;
   frames.trajectory = false;
   frames.vtu = config.vtu;
+  // --resume: the world is rebuilt from the mixture exactly as before (same seed), then takes the
+  // checkpoint's state. Wall motion kinds are part of the scene, not of the checkpoint: set the servo first.
+  const bool resuming = !options.resume.empty();
+  if (resuming && config.procedure.type != ProcedureType::Gyratory)
+    throw InputError(config.file + ": /procedure/type: --resume continues gyratory compactions only");
+  CompactionCheckpoint resumed;
+  if (resuming) {
+    dem::WallState& p = world.wall(platen_id);
+    p.def.motion = dem::WallMotion::Servo;
+    p.def.servo_max_speed = kPlatenMaxSpeed;
+    readCompactionCheckpoint(options.resume, config, &resumed, world);
+    std::fprintf(stderr, "compact: resumed from %s after %d gyrations\n", options.resume.c_str(),
+                 resumed.gyrations_done);
+  }
   std::unique_ptr<dem::OutputWriter> writer;
   if (config.vtu) {
-    writer = std::make_unique<dem::OutputWriter>((out / "frames").string(), frames);
-    writer->write(world);
+    writer = std::make_unique<dem::OutputWriter>((out / "frames").string(), frames,
+                                                 resuming ? world.stepCount() : -1);
+    if (!resuming) writer->write(world);
   }
 
   // 4. Settle under gravity until the mean kinetic energy per stone falls below the threshold.
@@ -601,8 +725,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const auto settle_steps = static_cast<std::int64_t>(std::ceil(config.settle_max_s / dt));
   Progress settle("settle", settle_steps, "steps");
   const std::int64_t check_every = std::max<std::int64_t>(1, static_cast<std::int64_t>(0.002 / dt));
-  std::int64_t settled_at = settle_steps;
-  for (std::int64_t step = 1; step <= settle_steps; ++step) {
+  std::int64_t settled_at = resuming ? resumed.settled_at : settle_steps;
+  for (std::int64_t step = 1; !resuming && step <= settle_steps; ++step) {
     failIfBad(world.step(), "settle");
     if (step % check_every == 0) {
       const double ke = kineticEnergy(world) / static_cast<double>(stones.size());
@@ -616,26 +740,28 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     }
   }
   settle.finish();
-  if (writer) writer->write(world);
+  if (writer && !resuming) writer->write(world);
   // The core excludes two of the largest stone sizes (diameters, for spheres) next to every boundary.
   double largest_size_m = 0.0;
   for (const auto& spec : specs) largest_size_m = std::max(largest_size_m, spec.size_mm * kMm);
   const double core_band = 2.0 * largest_size_m;
-  const double settled_top = topOfParticles(world);
+  const double settled_top = resuming ? resumed.settled_top : topOfParticles(world);
   const Core settled_core = coreOf(mould_radius, 0.0, settled_top, core_band);
-  const double settled_core_fraction = coreSolidFraction(world, settled_core);
+  const double settled_core_fraction =
+      resuming ? resumed.settled_core_fraction : coreSolidFraction(world, settled_core);
   const auto compaction_start = std::chrono::steady_clock::now();
   const std::clock_t compaction_cpu = std::clock();
+  const dem::StageTimes settle_stages = world.stageTimes();
 
   // 5. Compaction: the platen is placed on the specimen and servo-controlled to the target force.
   std::vector<CompactionRow> rows;
   const double target_force = config.procedure.pressure_kpa * 1e3 * mould_area;
-  {
+  if (!resuming) {
     dem::WallState& p = world.wall(platen_id);
     p.point = Vec3(0, 0, topOfParticles(world) + 1e-4);
     p.def.motion = dem::WallMotion::Servo;
     p.def.servo_target_force = 0.0;
-    p.def.servo_max_speed = 0.2;
+    p.def.servo_max_speed = kPlatenMaxSpeed;
   }
   auto height_mm = [&] { return world.wall(platen_id).point.z() / kMm; };
   auto record = [&](int index) {
@@ -676,18 +802,35 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   } else {
     // Apply the pressure first (a short ramp), then gyrate: the mould axis, tilted by the gyration angle,
     // precesses about the vertical through the specimen's mid-height; both platens stay horizontal.
-    const auto ramp_steps = static_cast<std::int64_t>(std::ceil(0.25 * proc.period_s / dt));
-    for (std::int64_t step = 1; step <= ramp_steps; ++step) {
-      world.wall(platen_id).def.servo_target_force = target_force * static_cast<double>(step) / ramp_steps;
-      failIfBad(world.step(), "load");
+    CompactionCheckpoint checkpoint;
+    checkpoint.fingerprint = config.fingerprint;
+    checkpoint.settled_at = settled_at;
+    checkpoint.settled_top = settled_top;
+    checkpoint.settled_core_fraction = settled_core_fraction;
+    auto saveCheckpoint = [&](int gyrations_done) {
+      checkpoint.gyrations_done = gyrations_done;
+      checkpoint.rows = rows;
+      writeCompactionCheckpoint(out / kCompactCheckpointFile, checkpoint, world);
+    };
+    if (resuming) {
+      rows = resumed.rows;
+      checkpoint.gyration_start = resumed.gyration_start;
+    } else {
+      const auto ramp_steps = static_cast<std::int64_t>(std::ceil(0.25 * proc.period_s / dt));
+      for (std::int64_t step = 1; step <= ramp_steps; ++step) {
+        world.wall(platen_id).def.servo_target_force = target_force * static_cast<double>(step) / ramp_steps;
+        failIfBad(world.step(), "load");
+      }
+      record(0);
+      checkpoint.gyration_start = world.time();
+      saveCheckpoint(0);
     }
-    record(0);
     const auto steps_per_gyration = static_cast<std::int64_t>(std::ceil(proc.period_s / dt));
     const double theta = proc.angle_deg * M_PI / 180.0, omega = 2.0 * M_PI / proc.period_s;
     Progress gyrate("gyratory", proc.gyrations, "gyrations");
     // The tilt is eased in over the first quarter gyration so the mould does not jerk the specimen.
-    const double t0 = world.time();
-    for (int g = 1; g <= proc.gyrations; ++g) {
+    const double t0 = checkpoint.gyration_start;
+    for (int g = resuming ? resumed.gyrations_done + 1 : 1; g <= proc.gyrations; ++g) {
       for (std::int64_t k = 0; k < steps_per_gyration; ++k) {
         const double t = world.time() - t0;
         const double ease = std::min(1.0, t / (0.25 * proc.period_s));
@@ -703,6 +846,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
         failIfBad(world.step(), "gyratory");
       }
       record(g);
+      saveCheckpoint(g);
       char extra[64];
       std::snprintf(extra, sizeof extra, "height %.2f mm  Gmm %.1f %%", rows.back().height_mm,
                     rows.back().gmm_percent);
@@ -850,6 +994,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   summary["size_classes"] = per_class;
   summary["time_step_s"] = dt;
   summary["stable_time_step_s"] = world.stableTimeStep();  // "auto" uses time_step_safety of it
+  summary["time_step_safety"] = config.time_step_safety;
   summary["settled_after_s"] = static_cast<double>(settled_at) * dt;
   summary["simulated_time_s"] = world.time();
   summary["wall_time_s"] =
@@ -865,8 +1010,21 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     auto cpu = [](std::clock_t a, std::clock_t b) { return static_cast<double>(b - a) / CLOCKS_PER_SEC; };
     summary["stage_cpu_time_s"] = {{"settle", cpu(settle_cpu, compaction_cpu)},
                                    {"compaction", cpu(compaction_cpu, compaction_end_cpu)}};
+    // Where the simulation's wall time went in settling and in compaction (libdem's step stages).
+    const dem::StageTimes& all = world.stageTimes();
+    auto stages = [](const dem::StageTimes& a, const dem::StageTimes& b) {
+      return nlohmann::json{{"integrate", a.integrate - b.integrate},
+                            {"broad_phase", a.broad_phase - b.broad_phase},
+                            {"contacts", a.contacts - b.contacts},
+                            {"reduce", a.reduce - b.reduce},
+                            {"neighbour_rebuilds", a.rebuilds - b.rebuilds}};
+    };
+    summary["dem_stage_wall_time_s"] = {{"settle", stages(settle_stages, dem::StageTimes{})},
+                                        {"compaction", stages(all, settle_stages)}};
   }
   summary["seed"] = config.seed;
+  if (resuming)
+    summary["resumed"] = {{"checkpoint", options.resume}, {"after_gyrations", resumed.gyrations_done}};
   clump::writeFileAtomically((out / "summary.json").string(), summary.dump(2) + "\n");
   return rows;
 }

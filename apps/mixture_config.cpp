@@ -4,6 +4,8 @@
 #include "json_reader.hpp"
 
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -153,6 +155,17 @@ MixtureConfig parseMixture(const std::string& json_text, const std::string& file
   const JsonReader r(root, file);
   MixtureConfig c;
   c.file = file;
+  {
+    nlohmann::json kept = root;
+    kept.erase("output");
+    if (kept.contains("procedure") && kept["procedure"].is_object())
+      for (const char* key : {"gyrations", "n_ini", "n_des", "n_max"}) kept["procedure"].erase(key);
+    std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the canonical dump (keys sorted)
+    for (const unsigned char ch : kept.dump()) h = (h ^ ch) * 1099511628211ull;
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+    c.fingerprint = hex;
+  }
 
   const JsonReader g = r.object("gradation");
   if (g.has("preset")) {
@@ -222,6 +235,10 @@ MixtureConfig parseMixture(const std::string& json_text, const std::string& file
       c.time_step = t.value().get<double>();
     else
       t.fail("", "must be a positive number or \"auto\"");
+  }
+  if (r.has("time_step_safety")) {
+    c.time_step_safety = r.positive("time_step_safety", c.time_step_safety);
+    if (c.time_step_safety > 1.0) r.fail("time_step_safety", "must be in (0, 1]");
   }
   if (r.has("settle")) {
     const JsonReader s = r.object("settle");

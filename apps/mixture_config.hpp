@@ -50,6 +50,9 @@ struct FidelityConfig {
 
 struct MixtureConfig {
   std::string file;
+  /// Hash of everything that shapes the specimen and its dynamics: the file without the gyration counts
+  /// and outputs, which a resumed compaction may change (more gyrations, other frames).
+  std::string fingerprint;
   Gradation gradation;
   std::string shapes;  ///< folder of meshes / clumpkit-clump files, or "spheres"
   double cutoff_mm = 2.36;
@@ -61,6 +64,7 @@ struct MixtureConfig {
   VolumetricsConfig volumetrics;
   FidelityConfig fidelity;
   double time_step = 0.0;               ///< s; 0 = auto
+  double time_step_safety = 0.5;        ///< fraction of the critical step that "auto" uses (see README)
   double settle_kinetic_energy = 1e-6;  ///< J per stone: settling stops below this mean kinetic energy
   double settle_max_s = 1.0;
   bool vtu = true;

@@ -94,7 +94,9 @@ void World::Impl::rebuildNeighbours() {
   double h = std::max(2.0 * cell_radius + pad, 1e-300);
   const Vec3 ext = hi - lo;
   int nx, ny, nz;
-  const double max_cells = 2.0 * ns + 1024.0;
+  // The cap only guards memory against a few far-flung spheres; it must not coarsen the grid of a tall,
+  // mostly empty column (a poured specimen), where coarse cells hold dozens of spheres each.
+  const double max_cells = 32.0 * ns + 4096.0;  // at most 128 bytes of cell starts per sphere
   for (;;) {
     const double fx = std::floor(ext.x() / h) + 1, fy = std::floor(ext.y() / h) + 1,
                  fz = std::floor(ext.z() / h) + 1;

@@ -353,9 +353,14 @@ void World::Impl::computeContactForces(StepStats& stats) {
     for (int b = 0; b < nblocks; ++b)
       kernel(*this, b * kBlock, std::min(ns, (b + 1) * kBlock), block_totals[static_cast<size_t>(b)]);
   } else {
+    // Each block sums into its own local totals: neighbouring entries of block_totals share cache lines,
+    // and updating them per contact from two threads would bounce those lines between the cores.
 #pragma omp parallel for num_threads(threads) schedule(static)
-    for (int b = 0; b < nblocks; ++b)
-      kernel(*this, b * kBlock, std::min(ns, (b + 1) * kBlock), block_totals[static_cast<size_t>(b)]);
+    for (int b = 0; b < nblocks; ++b) {
+      BlockTotals local;
+      kernel(*this, b * kBlock, std::min(ns, (b + 1) * kBlock), local);
+      block_totals[static_cast<size_t>(b)] = local;
+    }
   }
   BlockTotals total;
   for (const auto& t : block_totals) {
@@ -440,12 +445,12 @@ void World::Impl::reduceForces(double kick_dt) {
   const int nc = numClumps();
   if (any_local_damping) clump_loss.assign(static_cast<size_t>(nc), 0.0);
   if (kick_dt > 0.0) {
-    parallelFor(nc, threads, [&](int c) {
+    forEachClump([&](int c) {
       reduceClump(c);
       kickClump(c, kick_dt);
     });
   } else {
-    parallelFor(nc, threads, [&](int c) { reduceClump(c); });
+    forEachClump([&](int c) { reduceClump(c); });
   }
   if (any_local_damping)
     for (int c = 0; c < nc; ++c) dissipated_damping += clump_loss[c];

@@ -47,9 +47,10 @@ void World::Impl::updateServos() {
   }
 }
 
-// Largest change of the gap function over the box [lo, hi] since the last rebuild: |dp| + |dn| D + |dR|
-// with D the farthest box corner from the old wall point (for a cylinder the projector changes by at
-// most 2 |da|).
+// Largest change of the gap function over the box [lo, hi] since the last rebuild, with D the farthest box
+// corner from the old wall point. A plane's signed gap (x - p).n and a cylinder's radial distance
+// |(x - p) x a| change by at most |dp| + D |dn| (+ |dR|) under any motion of the wall; a disk's rim can
+// swing further, so it keeps the looser |dp| + 2 |dn| (D + R).
 double World::Impl::wallMoveBound(int k, const Vec3& lo, const Vec3& hi) const {
   const WallState& now = walls[static_cast<size_t>(k)];
   const WallState& then = wall_ref[static_cast<size_t>(k)];
@@ -63,7 +64,8 @@ double World::Impl::wallMoveBound(int k, const Vec3& lo, const Vec3& hi) const {
                  (corner & 4) ? hi.z() : lo.z());
     far = std::max(far, (x - then.point).norm());
   }
-  return dp + 2.0 * dn * (far + now.def.radius) + dr;
+  if (now.def.type == WallType::Disk) return dp + 2.0 * dn * (far + now.def.radius) + dr;
+  return dp + dn * far + dr;
 }
 
 }  // namespace clumpkit::dem

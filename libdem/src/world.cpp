@@ -397,6 +397,7 @@ StepStats World::step() {
   if (m.needsRebuild()) {  // broad phase
     m.rebuildNeighbours();
     stats.rebuilt_neighbours = true;
+    ++m.times.rebuilds;
   }
   const auto t2 = Clock::now();
   m.computeContactForces(stats);  // narrow phase and contact laws

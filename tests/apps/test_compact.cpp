@@ -39,6 +39,7 @@ TEST(Compact, BadMixturesExitTwoAndNameTheField) {
       {"mould too small", "/mould/diameter_mm", [](json& m) { m["mould"]["diameter_mm"] = 12; }},
       {"unknown key", "/stone/densty", [](json& m) { m["stone"]["densty"] = 2650; }},
       {"empty library", "/shapes", [](json& m) { m["shapes"] = "empty_library"; }},
+      {"safety above one", "/time_step_safety", [](json& m) { m["time_step_safety"] = 1.5; }},
   };
   clumpkit::test::expectMixturesRefused("compact_bad", smallMixture(), cases);
 }
@@ -93,6 +94,53 @@ TEST(Compact, SmallGyratoryRunIsConsistent) {
     EXPECT_GT(s[3] + 0.1 * s[4], s[4]);
     EXPECT_LT(s[3] + s[4], rows.back()[2] * 1.02);
   }
+}
+
+// --resume continues a gyratory compaction from the checkpoint written after every gyration: 3 gyrations,
+// then a resumed run to 6, give the same compaction.csv, bit for bit, as 6 gyrations at once (and a
+// different thread count does not matter). A checkpoint of another mixture, or a missing one, is refused.
+TEST(Compact, ResumedGyrationsContinueBitForBit) {
+  const auto dir = scratchDir("compact_resume");
+  const json six = smallMixture();
+  std::filesystem::create_directories(dir / "whole");
+  std::filesystem::create_directories(dir / "split");
+  const auto whole =
+      runClumpkit("compact " + writeMixture(dir / "whole", six) + " -o " + (dir / "whole" / "out").string());
+  ASSERT_EQ(whole.exit_code, 0) << whole.output;
+
+  json three = six;
+  three["procedure"]["gyrations"] = 3;
+  three["procedure"]["n_des"] = 3;
+  three["procedure"]["n_max"] = 3;
+  const auto out = (dir / "split" / "out").string();
+  const auto first = runClumpkit("compact " + writeMixture(dir / "split", three) + " -o " + out);
+  ASSERT_EQ(first.exit_code, 0) << first.output;
+  std::string header;
+  ASSERT_EQ(readCsv(dir / "split" / "out" / "compaction.csv", &header).size(), 4u);
+  const std::string checkpoint = out + "/checkpoint.bin";
+  ASSERT_TRUE(std::filesystem::exists(checkpoint));
+  const auto resumed = runClumpkit("compact " + writeMixture(dir / "split", six) + " -o " + out +
+                                   " --threads 2 --resume " + checkpoint);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_NE(resumed.output.find("resumed from"), std::string::npos) << resumed.output;
+  EXPECT_EQ(clumpkit::test::readFile(dir / "split" / "out" / "compaction.csv"),
+            clumpkit::test::readFile(dir / "whole" / "out" / "compaction.csv"));
+  const json summary = json::parse(clumpkit::test::readFile(dir / "split" / "out" / "summary.json"));
+  EXPECT_EQ(summary["resumed"]["after_gyrations"].get<int>(), 3);
+
+  // Another stiffness: the checkpoint belongs to another mixture.
+  json stiffer = six;
+  stiffer["stone"]["normal_stiffness"] = 3e6;
+  std::filesystem::create_directories(dir / "other");
+  const auto other = runClumpkit("compact " + writeMixture(dir / "other", stiffer) + " -o " +
+                                 (dir / "other" / "out").string() + " --resume " + checkpoint);
+  EXPECT_EQ(other.exit_code, 2) << other.output;
+  EXPECT_NE(other.output.find("another mixture"), std::string::npos) << other.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "other" / "out" / "summary.json"));
+  const auto missing = runClumpkit("compact " + writeMixture(dir / "other", six) + " -o " +
+                                   (dir / "other" / "out").string() + " --resume " + out + "/nothing.bin");
+  EXPECT_EQ(missing.exit_code, 2) << missing.output;
+  EXPECT_NE(missing.output.find("nothing.bin"), std::string::npos) << missing.output;
 }
 
 }  // namespace

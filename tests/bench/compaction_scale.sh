@@ -12,8 +12,8 @@
 # on the load of the machine (noted per run); processor time (all threads) is given too.
 # Knobs that shorten a measurement without changing the cost of a step: PERIOD (s per gyration, default
 # 0.05), SETTLE_S (longest settling, default 0.5), TIME_STEP (s, default "auto"). The estimates always use
-# the default period and both the run's step and the "auto" one (0.2 x summary stable_time_step_s, or
-# AUTO_STEP=s for a clumpkit that does not report it).
+# the default period and both the run's step and the "auto" one (summary time_step_safety, 0.5 by default,
+# x stable_time_step_s; or AUTO_STEP=s for a clumpkit that does not report them).
 # Shapes are converted once (first run) and the cache is copied to the later runs; CACHE=DIR seeds it.
 #
 #   tests/bench/compaction_scale.sh                          uses build/bin/clumpkit, data/stones, 2 threads
@@ -92,7 +92,8 @@ run() {
   # Steps of the compaction stage: a quarter-gyration load ramp, then GYRATIONS gyrations.
   jq -r --arg name "$name" --argjson d "$diameter" --argjson cut "$cutoff" --argjson g "$gyrations" \
     --argjson period "$period" --arg lb "$load_before" --arg la "$load_after" --arg auto_env "${AUTO_STEP:-0}" '
-    .time_step_s as $dt | (0.2 * (.stable_time_step_s // ($auto_env | tonumber / 0.2))) as $auto
+    .time_step_s as $dt | (.time_step_safety // 0.2) as $safety
+    | ($safety * (.stable_time_step_s // ($auto_env | tonumber / $safety))) as $auto
     | ((0.25 * $period / $dt | ceil) + $g * ($period / $dt | ceil)) as $steps
     | (.stage_wall_time_s.compaction / $steps) as $wall | (.stage_cpu_time_s.compaction / $steps) as $cpu
     | [$name, $d, $cut, .stones, .spheres, $dt, $auto, .stage_wall_time_s.preparation,

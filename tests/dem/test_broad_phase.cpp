@@ -95,3 +95,89 @@ TEST(BroadPhase, PairsInsideOneClumpAreNeverContacts) {
   EXPECT_EQ(world.numNeighbourPairs(), 0);
   EXPECT_NEAR(world.velocity(0).norm(), 9.81 * 0 + 0.0, 1e-15);
 }
+
+// A precessing mould (the gyratory compactor) and a tilting floor, their poses set by the application
+// every step: the tight bound on how far a wall moved (|dp| + D |dn|) must never miss a sphere-wall
+// contact, and must rebuild clearly less often than the old, loose bound |dp| + 2 |dn| (D + R) would.
+TEST(BroadPhase, TiltingWallsMissNoContactAndRebuildRarely) {
+  constexpr double kRadius = 1e-3, kMould = 0.02, kHeight = 0.04, kSkin = 2e-4, kDt = 1e-5;
+  constexpr double kTilt = 0.05, kOmega = 2.0 * M_PI / 0.02;
+  constexpr int kSteps = 2000;  // one precession
+  dem::WorldDef def;
+  def.gravity = Vec3::Zero();
+  def.time_step = kDt;
+  def.verlet_skin = kSkin;
+  dem::World world(def);
+  dem::MaterialDef mat;
+  mat.normal_stiffness = 2e3;  // soft, heavily damped: the walls barely push the spheres about
+  mat.restitution = 0.1;
+  mat.local_damping = 0.7;
+  world.addMaterial(mat);
+  dem::ClumpShapeDef ball;
+  ball.spheres.push_back({Vec3::Zero(), kRadius});
+  world.addShape(ball);
+  // Spheres in a shell just inside the mould and in a layer just above the floor, clear of both at first,
+  // so that the walls sweep into and out of them as they tilt.
+  // Lattices 3 mm apart (no two spheres touch), random clearance of 0.05 to 0.55 radii from the wall.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  auto add = [&](const Vec3& x) {
+    dem::ClumpDef c;
+    c.position = x;
+    world.addClump(c);
+  };
+  for (int k = 0; k < 40; ++k)
+    for (int row = 0; row < 11; ++row) {
+      const double phi = 2.0 * M_PI * k / 40.0, rho = kMould - kRadius * (1.05 + 0.5 * uni(rng));
+      add(Vec3(rho * std::cos(phi), rho * std::sin(phi), 0.005 + 0.003 * row));
+    }
+  for (int i = -5; i <= 5; ++i)
+    for (int j = -5; j <= 5; ++j)
+      if (std::hypot(i, j) * 0.003 < kMould - 3.0 * kRadius)
+        add(Vec3(0.003 * i, 0.003 * j, kRadius * (1.05 + 0.5 * uni(rng))));
+  dem::WallDef floor;
+  floor.type = dem::WallType::Plane;
+  const dem::WallId floor_id = world.addWall(floor);
+  dem::WallDef mould;
+  mould.type = dem::WallType::Cylinder;
+  mould.point = Vec3(0, 0, 0.5 * kHeight);
+  mould.normal = Vec3(std::sin(kTilt), 0, std::cos(kTilt));  // already tilted: no jerk at the first step
+  mould.radius = kMould;
+  const dem::WallId mould_id = world.addWall(mould);
+
+  auto wallContacts = [&](int wall) {
+    std::set<int> out;
+    for (const auto& c : world.contacts())
+      if (c.b == -1 - wall) out.insert(c.sphere_a);
+    return out;
+  };
+  int rebuilds = 0, checked = 0;
+  size_t most = 0;
+  for (int s = 1; s <= kSteps; ++s) {
+    const double t = s * kDt;
+    dem::WallState& m = world.wall(mould_id);
+    m.normal =
+        Vec3(std::sin(kTilt) * std::cos(kOmega * t), std::sin(kTilt) * std::sin(kOmega * t), std::cos(kTilt));
+    dem::WallState& f = world.wall(floor_id);
+    f.normal = Vec3(0, std::sin(kTilt * std::sin(kOmega * t)), std::cos(kTilt * std::sin(kOmega * t)));
+    if (world.step().rebuilt_neighbours) ++rebuilds;
+    // Brute force: plane gap (x - p).n, cylinder gap R - |(x - p) x a|, contact when below the radius.
+    std::set<int> on_floor, on_mould;
+    for (int i = 0; i < world.numSpheres(); ++i) {
+      const Vec3 x = world.spherePosition(i);
+      if ((x - f.point).dot(f.normal) < kRadius) on_floor.insert(i);
+      if (kMould - (x - m.point).cross(m.normal).norm() < kRadius) on_mould.insert(i);
+    }
+    ASSERT_EQ(wallContacts(floor_id), on_floor) << "step " << s;
+    ASSERT_EQ(wallContacts(mould_id), on_mould) << "step " << s;
+    most = std::max(most, on_mould.size() + on_floor.size());
+    ++checked;
+  }
+  EXPECT_GE(most, 30u);
+  // The loose bound grows by 2 (D + R) |dn| per step, dn = tilt * omega * dt, D ~ the farthest corner of
+  // the sphere box (margin r + skin) from the mould's point; it would rebuild every limit / growth steps.
+  const double far = Vec3(kMould + kSkin, kMould + kSkin, 0.5 * kHeight + kSkin).norm();
+  const double loose_every = 0.5 * kSkin / (2.0 * (far + kMould) * kTilt * kOmega * kDt);
+  EXPECT_LT(rebuilds, 0.6 * kSteps / loose_every) << rebuilds << " rebuilds";
+  EXPECT_GT(rebuilds, 10);
+}

@@ -152,6 +152,7 @@ struct StageTimes {
   double broad_phase = 0.0;  ///< neighbour-list rebuilds
   double contacts = 0.0;     ///< narrow phase and contact laws
   double reduce = 0.0;       ///< per-clump force sums, gravity, local damping, walls
+  long long rebuilds = 0;    ///< neighbour-list rebuilds done
 };
 
 struct EnergyReport {
