@@ -27,6 +27,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <random>
@@ -486,6 +487,15 @@ constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 1";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
 constexpr double kPlatenMaxSpeed = 0.2;  ///< m/s: the servo platen's speed cap
 
+/// A row's measured values in compaction.csv order (after the gyration number).
+constexpr double CompactionRow::*kRowValues[] = {&CompactionRow::time,
+                                                 &CompactionRow::height_mm,
+                                                 &CompactionRow::solid_fraction,
+                                                 &CompactionRow::gmm_percent,
+                                                 &CompactionRow::air_voids,
+                                                 &CompactionRow::coordination_number,
+                                                 &CompactionRow::mean_contact_force};
+
 // Row values as C99 hex floats: exact, and NaN (a row without contacts) survives, which JSON numbers lack.
 std::string exactNumber(double v) {
   char text[48];
@@ -510,10 +520,11 @@ void writeCompactionCheckpoint(const fs::path& path, const CompactionCheckpoint&
   j["settled_top"] = exactNumber(c.settled_top);
   j["settled_core_fraction"] = exactNumber(c.settled_core_fraction);
   nlohmann::json rows = nlohmann::json::array();
-  for (const auto& r : c.rows)
-    rows.push_back({r.gyration, exactNumber(r.time), exactNumber(r.height_mm), exactNumber(r.solid_fraction),
-                    exactNumber(r.gmm_percent), exactNumber(r.air_voids), exactNumber(r.coordination_number),
-                    exactNumber(r.mean_contact_force)});
+  for (const auto& r : c.rows) {
+    nlohmann::json row = nlohmann::json::array({r.gyration});
+    for (const auto value : kRowValues) row.push_back(exactNumber(r.*value));
+    rows.push_back(row);
+  }
   j["rows"] = rows;
   std::ostringstream out;
   out << kCompactCheckpointMagic << '\n' << j.dump() << '\n';
@@ -542,13 +553,7 @@ void readCompactionCheckpoint(const std::string& path, const MixtureConfig& conf
     for (const auto& r : j.at("rows")) {
       CompactionRow row;
       row.gyration = r.at(0).get<int>();
-      row.time = exactNumber(r.at(1));
-      row.height_mm = exactNumber(r.at(2));
-      row.solid_fraction = exactNumber(r.at(3));
-      row.gmm_percent = exactNumber(r.at(4));
-      row.air_voids = exactNumber(r.at(5));
-      row.coordination_number = exactNumber(r.at(6));
-      row.mean_contact_force = exactNumber(r.at(7));
+      for (size_t k = 0; k < std::size(kRowValues); ++k) row.*kRowValues[k] = exactNumber(r.at(k + 1));
       c->rows.push_back(row);
     }
   } catch (const std::exception& e) {  // JSON errors and bad numbers
@@ -605,6 +610,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const auto specs = sampleStones(classes, volumes, stone_mass_g, density, config.seed);
   std::vector<Stone> stones;
   double stone_volume_m3 = 0.0, actual_mass_g = 0.0;
+  double smallest_radius = std::numeric_limits<double>::infinity();  // of all member spheres, m
   std::vector<int> class_count(classes.size(), 0);
   std::vector<double> class_mass(classes.size(), 0.0);
   for (const auto& spec : specs) {
@@ -613,8 +619,10 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     s.size_class = spec.size_class;
     s.shape = spec.shape;
     s.scale = spec.size_mm * kMm / t.size;
-    for (const auto& sp : t.spheres)
+    for (const auto& sp : t.spheres) {
       s.bound_m = std::max(s.bound_m, ((sp.center - t.mass.centroid).norm() + sp.radius) * s.scale);
+      smallest_radius = std::min(smallest_radius, sp.radius * s.scale);
+    }
     s.volume_m3 = t.mass.volume * std::pow(s.scale, 3);
     stone_volume_m3 += s.volume_m3;
     actual_mass_g += s.volume_m3 * density * 1e3;
@@ -635,10 +643,6 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   // A poured column falls fast and a precessing mould sweeps the whole specimen, so rebuilds dominate
   // with libdem's default skin (0.2 of the smallest radius); half the smallest member radius lists a few
   // more pairs but rebuilds about 2.5 times less often (same results: the skin only changes the work).
-  double smallest_radius = std::numeric_limits<double>::infinity();
-  for (const Stone& s : stones)
-    for (const auto& sp : library[static_cast<size_t>(s.size_class)][static_cast<size_t>(s.shape)].spheres)
-      smallest_radius = std::min(smallest_radius, sp.radius * s.scale);
   if (std::isfinite(smallest_radius)) wd.verlet_skin = 0.5 * smallest_radius;
   wd.threads = options.threads;
   dem::World world(wd);
@@ -702,11 +706,14 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const bool resuming = !options.resume.empty();
   if (resuming && config.procedure.type != ProcedureType::Gyratory)
     throw InputError(config.file + ": /procedure/type: --resume continues gyratory compactions only");
-  CompactionCheckpoint resumed;
-  if (resuming) {
+  auto servoPlaten = [&] {
     dem::WallState& p = world.wall(platen_id);
     p.def.motion = dem::WallMotion::Servo;
     p.def.servo_max_speed = kPlatenMaxSpeed;
+  };
+  CompactionCheckpoint resumed;
+  if (resuming) {
+    servoPlaten();
     readCompactionCheckpoint(options.resume, config, &resumed, world);
     std::fprintf(stderr, "compact: resumed from %s after %d gyrations\n", options.resume.c_str(),
                  resumed.gyrations_done);
@@ -757,11 +764,10 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   std::vector<CompactionRow> rows;
   const double target_force = config.procedure.pressure_kpa * 1e3 * mould_area;
   if (!resuming) {
+    servoPlaten();
     dem::WallState& p = world.wall(platen_id);
     p.point = Vec3(0, 0, topOfParticles(world) + 1e-4);
-    p.def.motion = dem::WallMotion::Servo;
     p.def.servo_target_force = 0.0;
-    p.def.servo_max_speed = kPlatenMaxSpeed;
   }
   auto height_mm = [&] { return world.wall(platen_id).point.z() / kMm; };
   auto record = [&](int index) {

@@ -136,7 +136,7 @@ void World::Impl::placeMembers(int c) {
 
 void World::Impl::kickDriftPlace() {
   const double half = 0.5 * dt;
-  forEachClump([&](int c) {
+  parallelFor(numClumps(), threads, [&](int c) {
     kickClump(c, half);
     driftClump(c);
     placeMembers(c);
@@ -145,7 +145,7 @@ void World::Impl::kickDriftPlace() {
 }
 
 void World::Impl::updateSpheres() {
-  forEachClump([&](int c) { placeMembers(c); });
+  parallelFor(numClumps(), threads, [&](int c) { placeMembers(c); });
 }
 
 bool World::Impl::needsRebuild() const {

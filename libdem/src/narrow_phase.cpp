@@ -445,12 +445,12 @@ void World::Impl::reduceForces(double kick_dt) {
   const int nc = numClumps();
   if (any_local_damping) clump_loss.assign(static_cast<size_t>(nc), 0.0);
   if (kick_dt > 0.0) {
-    forEachClump([&](int c) {
+    parallelFor(nc, threads, [&](int c) {
       reduceClump(c);
       kickClump(c, kick_dt);
     });
   } else {
-    forEachClump([&](int c) { reduceClump(c); });
+    parallelFor(nc, threads, [&](int c) { reduceClump(c); });
   }
   if (any_local_damping)
     for (int c = 0; c < nc; ++c) dissipated_damping += clump_loss[c];

@@ -4,8 +4,6 @@
 
 #include "clumpkit/dem/world.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -219,13 +217,6 @@ struct World::Impl {
   // stability estimate (energy.cpp)
   double criticalTimeStep() const;
 
-  /// Runs f(c) for every clump. Threads take contiguous clump ranges of about equal work (member spheres
-  /// plus a fixed cost per clump): stones come in size classes, so equal clump counts would give one
-  /// thread all the large, many-sphere stones. Each f(c) must touch only clump c's outputs.
-  template <class F>
-  void forEachClump(F&& f);
-  std::vector<long long> clump_work;  ///< prefix sums of the per-clump work weights (size clumps + 1)
-
   int numSpheres() const { return static_cast<int>(sph_rad.size()); }
   int numClumps() const { return static_cast<int>(pos.size()); }
   const PairParams& params(int ma, int mb) const {
@@ -281,33 +272,5 @@ struct UnionMass {
   Mat3 inertia = Mat3::Zero();
 };
 UnionMass unionMassProperties(const std::vector<SphereDef>& spheres);
-
-template <class F>
-void World::Impl::forEachClump(F&& f) {
-  const int n = numClumps();
-  if (threads <= 1 || n < 64) {
-    for (int c = 0; c < n; ++c) f(c);
-    return;
-  }
-  if (clump_work.size() != static_cast<size_t>(n) + 1) {
-    constexpr long long kPerClump = 4;  // kick and drift cost about as much as four member spheres
-    clump_work.assign(static_cast<size_t>(n) + 1, 0);
-    for (int c = 0; c < n; ++c)
-      clump_work[static_cast<size_t>(c) + 1] =
-          clump_work[static_cast<size_t>(c)] + shapes[static_cast<size_t>(clump_shape[c])].count + kPerClump;
-  }
-  const long long total = clump_work[static_cast<size_t>(n)];
-#pragma omp parallel num_threads(threads)
-  {
-    const long long t = omp_get_thread_num(), nt = omp_get_num_threads();
-    auto first = [&](long long k) {
-      if (k >= nt) return n;
-      return static_cast<int>(std::lower_bound(clump_work.begin(), clump_work.begin() + n, total * k / nt) -
-                              clump_work.begin());
-    };
-    const int c1 = first(t + 1);
-    for (int c = first(t); c < c1; ++c) f(c);
-  }
-}
 
 }  // namespace clumpkit::dem
