@@ -370,9 +370,10 @@ double coreSolidFraction(const dem::World& world, const Core& core) {
     if (i < -1 || j < -1 || k < -1 || i > nxy || j > nxy || k > nz) continue;
     bin(i, j, k).push_back(s);
   }
-  long long inside = 0, total = 0;
-  std::vector<int> near;
-  for (int k = 0; k < nz; ++k)
+  long long inside = 0, total = 0;  // integer counts: the same sums on any number of threads
+#pragma omp parallel for num_threads(world.threads()) schedule(dynamic) reduction(+ : inside, total)
+  for (int k = 0; k < nz; ++k) {
+    std::vector<int> near;
     for (int j = 0; j < nxy; ++j)
       for (int i = 0; i < nxy; ++i) {
         near.clear();
@@ -401,6 +402,7 @@ double coreSolidFraction(const dem::World& world, const Core& core) {
           }
         }
       }
+  }
   return total > 0 ? static_cast<double>(inside) / static_cast<double>(total) : std::nan("");
 }
 
@@ -483,7 +485,8 @@ struct CompactionCheckpoint {
   std::vector<CompactionRow> rows;
 };
 
-constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 1";
+// Version 2: clumps numbered bottom to top. A version-1 checkpoint numbers the same stones differently.
+constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 2";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
 constexpr double kPlatenMaxSpeed = 0.2;  ///< m/s: the servo platen's speed cap
 
@@ -541,6 +544,10 @@ void readCompactionCheckpoint(const std::string& path, const MixtureConfig& conf
   std::string magic, header;
   std::getline(in, magic);
   std::getline(in, header);
+  if (magic.rfind("clumpkit-compact-checkpoint ", 0) == 0 && magic != kCompactCheckpointMagic)
+    throw InputError(path + ": --resume: checkpoint format '" + magic +
+                     "' is from another clumpkit version (" + kCompactCheckpointMagic +
+                     " expected); run the compaction again");
   if (magic != kCompactCheckpointMagic) throw InputError(path + ": --resume: not a compaction checkpoint");
   try {
     const nlohmann::json j = nlohmann::json::parse(header);
@@ -655,9 +662,17 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const dem::MaterialId steel = world.addMaterial(wall_material);
   double column_top = 0.0;
   const std::vector<Vec3> positions = placeStones(stones, mould_radius, rng, &column_top);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<Eigen::Quaterniond> orientations;
+  for (size_t i = 0; i < stones.size(); ++i) orientations.push_back(randomOrientation(rng));
+  // Clumps (and so their member spheres) are numbered bottom to top: neighbours in space are neighbours in
+  // memory, which keeps the pair loop in cache, and each thread's share of the clumps is one slab of the
+  // specimen, so few pairs cross between threads.
+  std::vector<size_t> bottom_up(stones.size());
+  for (size_t i = 0; i < bottom_up.size(); ++i) bottom_up[i] = i;
+  std::stable_sort(bottom_up.begin(), bottom_up.end(),
+                   [&](size_t a, size_t b) { return positions[a].z() < positions[b].z(); });
   int sphere_count = 0;
-  for (size_t i = 0; i < stones.size(); ++i) {
+  for (const size_t i : bottom_up) {
     const Stone& s = stones[i];
     const TemplateShape& t = library[static_cast<size_t>(s.size_class)][static_cast<size_t>(s.shape)];
     dem::ClumpShapeDef shape;
@@ -672,7 +687,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     cd.shape = world.addShape(shape);
     cd.material = stone_material;
     cd.position = positions[i];
-    cd.orientation = randomOrientation(rng);
+    cd.orientation = orientations[i];
     world.addClump(cd);
   }
   dem::WallDef bottom;

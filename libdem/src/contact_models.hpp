@@ -9,17 +9,16 @@
 
 namespace clumpkit::dem {
 
-/// Linear spring-dashpot: constant k_n, k_t; c = 2 zeta sqrt(m* k).
+/// Linear spring-dashpot: constant k_n, k_t; c = 2 zeta sqrt(m* k). The constant part 2 zeta sqrt(k) is
+/// kept per material pair, so a contact takes one square root (of m*) for both dashpots.
 struct LinearLaw {
   static void stiffness(const PairParams& p, double /*reff*/, double /*overlap*/, double& kn, double& kt) {
     kn = p.kn;
     kt = p.kt;
   }
-  static double normalDamping(const PairParams& p, double kn, double meff) {
-    return 2.0 * p.zeta * std::sqrt(meff * kn);
-  }
-  static double tangentialDamping(const PairParams& p, double kt, double meff) {
-    return 2.0 * p.zeta * std::sqrt(meff * kt);
+  static void damping(const PairParams& p, double /*kn*/, double sqrt_meff, double& cn, double& ct) {
+    cn = p.damping_n * sqrt_meff;
+    ct = p.damping_t * sqrt_meff;
   }
   /// Elastic energy of the normal spring at this overlap.
   static double normalEnergy(double kn, double overlap) { return 0.5 * kn * overlap * overlap; }
@@ -37,11 +36,11 @@ struct HertzLaw {
     kn = 4.0 / 3.0 * p.e_star * a;
     kt = 8.0 * p.g_star * a;
   }
-  static double normalDamping(const PairParams& p, double kn, double meff) {
-    return 2.0 * 0.9128709291752769 * p.zeta * std::sqrt(1.5 * kn * meff);
-  }
-  static double tangentialDamping(const PairParams& p, double kt, double meff) {
-    return 2.0 * 0.9128709291752769 * p.zeta * std::sqrt(kt * meff);
+  /// k_t / k_n = 6 G* / E* is fixed per material pair, so one square root of k_n serves both dashpots.
+  static void damping(const PairParams& p, double kn, double sqrt_meff, double& cn, double& ct) {
+    const double base = std::sqrt(kn) * sqrt_meff;
+    cn = p.damping_n * base;
+    ct = p.damping_t * base;
   }
   static double normalEnergy(double kn, double overlap) { return 0.4 * kn * overlap * overlap; }
   /// k_t vanishes with the overlap, so an opening contact holds no tangential energy.

@@ -20,7 +20,14 @@ namespace {
 /// as constants: a chain of divisions here was ~30% of a dense-bed step (5 calls per clump per step).
 inline void halfAngle(double phi, double& c, double& s) {
   const double x = 0.5 * phi;
-  if (std::abs(x) < 0.03) {
+  const double ax = std::abs(x);
+  if (ax < 1e-4) {
+    // The usual case (|omega| dt < 2e-4): two terms each, first omitted below 1e-18 relative. The shorter
+    // chain matters because the five rotations of a step depend on one another.
+    const double x2 = x * x;
+    s = x + x * x2 * (-1.0 / 6.0);
+    c = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0));
+  } else if (ax < 0.03) {
     constexpr double s3 = -1.0 / 6.0, s5 = 1.0 / 120.0, s7 = -1.0 / 5040.0;
     constexpr double c2 = -0.5, c4 = 1.0 / 24.0, c6 = -1.0 / 720.0, c8 = 1.0 / 40320.0;
     const double x2 = x * x;
@@ -32,35 +39,89 @@ inline void halfAngle(double phi, double& c, double& s) {
   }
 }
 
+/// Rotor (world_impl.hpp) holds a quaternion as plain scalars. The drift and the placement of member spheres
+/// form one dependent chain per clump; Eigen's mix of scalar and packed stores of small vectors on the stack
+/// made that chain wait on failed store-to-load forwarding (a third of the drift's time), so this path stays
+/// in scalars from the loads of a clump's state to the stores of its new state.
+inline Rotor rotorOf(const Quat& q) { return {q.w(), q.x(), q.y(), q.z()}; }
+
+/// The rotation matrix of a unit quaternion, rows m[i].
+struct Rotation {
+  double m[3][3];
+  explicit Rotation(const Rotor& q) {
+    const double w = q.w, x = q.x, y = q.y, z = q.z;
+    m[0][0] = 1.0 - 2.0 * (y * y + z * z);
+    m[0][1] = 2.0 * (x * y - w * z);
+    m[0][2] = 2.0 * (x * z + w * y);
+    m[1][0] = 2.0 * (x * y + w * z);
+    m[1][1] = 1.0 - 2.0 * (x * x + z * z);
+    m[1][2] = 2.0 * (y * z - w * x);
+    m[2][0] = 2.0 * (x * z - w * y);
+    m[2][1] = 2.0 * (y * z + w * x);
+    m[2][2] = 1.0 - 2.0 * (x * x + y * y);
+  }
+  /// R v (body to world).
+  void apply(double a, double b, double c, double out[3]) const {
+    for (int i = 0; i < 3; ++i) out[i] = m[i][0] * a + m[i][1] * b + m[i][2] * c;
+  }
+  /// R^T v (world to body).
+  void applyTransposed(double a, double b, double c, double out[3]) const {
+    for (int i = 0; i < 3; ++i) out[i] = m[0][i] * a + m[1][i] * b + m[2][i] * c;
+  }
+};
+
 /// Rotates the body by phi about its principal axis k: q <- q (cos phi/2, sin phi/2 e_k), and the body
-/// components of the (fixed) world angular momentum rotate by -phi.
-inline void rotateAboutBodyAxis(int k, double phi, Quat& q, Vec3& lb) {
+/// components l of the (fixed) world angular momentum rotate by -phi.
+template <int k>
+inline void rotateAboutBodyAxis(double phi, double q[4], double l[3]) {
   double c, s;
   halfAngle(phi, c, s);
-  const int i = (k + 1) % 3, j = (k + 2) % 3;
+  constexpr int i = (k + 1) % 3, j = (k + 2) % 3;
   // q * (c, s e_k) written out: the general product's other terms are exact zeros, so this gives the same
-  // bits at half the multiplications (the splitting does five of these per clump and step).
-  const double qw = q.w();
-  const Vec3 v = q.vec();
-  q.w() = qw * c - v(k) * s;
-  q.vec()(k) = qw * s + v(k) * c;
-  q.vec()(i) = v(i) * c + v(j) * s;
-  q.vec()(j) = v(j) * c - v(i) * s;
+  // bits at half the multiplications.
+  const double qw = q[0], vk = q[1 + k], vi = q[1 + i], vj = q[1 + j];
+  q[0] = qw * c - vk * s;
+  q[1 + k] = qw * s + vk * c;
+  q[1 + i] = vi * c + vj * s;
+  q[1 + j] = vj * c - vi * s;
   const double cp = c * c - s * s, sp = 2.0 * s * c;
-  const double li = lb(i), lj = lb(j);
-  lb(i) = cp * li + sp * lj;
-  lb(j) = -sp * li + cp * lj;
+  const double li = l[i], lj = l[j];
+  l[i] = cp * li + sp * lj;
+  l[j] = -sp * li + cp * lj;
 }
 
-/// Rotation of q by the world vector omega * dt (left multiplication); returns the angle.
-inline double rotateWorld(Quat& q, const Vec3& omega, double dt) {
-  const double w = omega.norm();
+/// Free rotation over h by the splitting 3-2-1-2-3 for world angular momentum (a, b, c) and inverse
+/// principal moments inv; returns the sum of the sub-step angles.
+inline double splitFreeRotation(Rotor& rotor, double a, double b, double c, const Vec3& inv, double h) {
+  double q[4] = {rotor.w, rotor.x, rotor.y, rotor.z};
+  double l[3];
+  Rotation(rotor).applyTransposed(a, b, c, l);
+  const double i0 = inv.x(), i1 = inv.y(), i2 = inv.z();
+  const double p3 = 0.5 * h * l[2] * i2;
+  rotateAboutBodyAxis<2>(p3, q, l);
+  const double p2 = 0.5 * h * l[1] * i1;
+  rotateAboutBodyAxis<1>(p2, q, l);
+  const double p1 = h * l[0] * i0;
+  rotateAboutBodyAxis<0>(p1, q, l);
+  const double p2b = 0.5 * h * l[1] * i1;
+  rotateAboutBodyAxis<1>(p2b, q, l);
+  const double p3b = 0.5 * h * l[2] * i2;
+  rotateAboutBodyAxis<2>(p3b, q, l);
+  rotor = {q[0], q[1], q[2], q[3]};
+  return std::abs(p3) + std::abs(p2) + std::abs(p1) + std::abs(p2b) + std::abs(p3b);
+}
+
+/// Rotation of the rotor by the world vector (a, b, c) * dt (left multiplication); returns the angle.
+inline double rotateWorld(Rotor& q, double a, double b, double c, double dt) {
+  const double w = std::sqrt(a * a + b * b + c * c);
   const double phi = w * dt;
   if (!(phi > 0.0)) return 0.0;
-  double c, s;
-  halfAngle(phi, c, s);
-  const Vec3 axis = omega / w;
-  q = Quat(c, s * axis.x(), s * axis.y(), s * axis.z()) * q;
+  double cw, sw;
+  halfAngle(phi, cw, sw);
+  const double k = sw / w;
+  const double px = k * a, py = k * b, pz = k * c;  // (cw, p) * q
+  q = {cw * q.w - px * q.x - py * q.y - pz * q.z, cw * q.x + px * q.w + py * q.z - pz * q.y,
+       cw * q.y - px * q.z + py * q.w + pz * q.x, cw * q.z + px * q.y - py * q.x + pz * q.w};
   return phi;
 }
 
@@ -80,15 +141,15 @@ void World::Impl::kickClump(int c, double h) {
   ang_mom[c] = l;
 }
 
-void World::Impl::driftClump(int c) {
+Rotor World::Impl::driftClump(int c) {
   const double h = dt;
   pos[c] += h * vel[c];
-  Quat q = orient[c];
+  Rotor q = rotorOf(orient[c]);
   const Vec3& inv = inv_moments[c];
-  const Vec3& l = ang_mom[c];
+  const double la = ang_mom[c].x(), lb = ang_mom[c].y(), lc = ang_mom[c].z();
   double angle = 0.0;
   if (isotropic[c]) {
-    angle = rotateWorld(q, inv(0) * l, h);
+    angle = rotateWorld(q, inv(0) * la, inv(0) * lb, inv(0) * lc, h);
   } else {
     // A linear rotor (one zero moment, the other two equal) turns rigidly about L, which is normal to its
     // axis: exact.
@@ -100,37 +161,36 @@ void World::Impl::driftClump(int c) {
         if (inv(k) != 0.0) (a < 0 ? a : b) = k;
     }
     if (zeros == 1 && std::abs(mom(a) - mom(b)) <= 1e-12 * mom.maxCoeff()) {
-      angle = rotateWorld(q, inv(a) * l, h);
-    } else if (l.squaredNorm() > 0.0) {
-      const Mat3 rot = q.toRotationMatrix();
-      Vec3 lb = rot.transpose() * l;
-      const double p3 = 0.5 * h * lb(2) * inv(2);
-      rotateAboutBodyAxis(2, p3, q, lb);
-      const double p2 = 0.5 * h * lb(1) * inv(1);
-      rotateAboutBodyAxis(1, p2, q, lb);
-      const double p1 = h * lb(0) * inv(0);
-      rotateAboutBodyAxis(0, p1, q, lb);
-      const double p2b = 0.5 * h * lb(1) * inv(1);
-      rotateAboutBodyAxis(1, p2b, q, lb);
-      const double p3b = 0.5 * h * lb(2) * inv(2);
-      rotateAboutBodyAxis(2, p3b, q, lb);
-      angle = std::abs(p3) + std::abs(p2) + std::abs(p1) + std::abs(p2b) + std::abs(p3b);
+      angle = rotateWorld(q, inv(a) * la, inv(a) * lb, inv(a) * lc, h);
+    } else if (la * la + lb * lb + lc * lc > 0.0) {
+      angle = splitFreeRotation(q, la, lb, lc, inv, h);
     }
   }
-  orient[c] = q.normalized();
+  const double k = 1.0 / std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+  q = {k * q.w, k * q.x, k * q.y, k * q.z};
+  orient[c] = Quat(q.w, q.x, q.y, q.z);
   ref_angle[c] += angle;
+  return q;
 }
 
-void World::Impl::placeMembers(int c) {
-  const Mat3 rot = orient[c].toRotationMatrix();
-  omega[c] = rot * inv_moments[c].cwiseProduct(rot.transpose() * ang_mom[c]);
+void World::Impl::placeMembers(int c) { placeMembers(c, rotorOf(orient[c])); }
+
+void World::Impl::placeMembers(int c, const Rotor& q) {
+  const Rotation rot(q);
+  double lb[3], w[3];
+  rot.applyTransposed(ang_mom[c].x(), ang_mom[c].y(), ang_mom[c].z(), lb);
+  const Vec3& inv = inv_moments[c];
+  rot.apply(inv.x() * lb[0], inv.y() * lb[1], inv.z() * lb[2], w);
+  omega[c] = Vec3(w[0], w[1], w[2]);
   const ShapeData& shape = shapes[static_cast<size_t>(clump_shape[c])];
-  const Vec3 x = pos[c];
+  const double x = pos[c].x(), y = pos[c].y(), z = pos[c].z();
   const int first = clump_first[c];
+  const Vec3* body = shape_body.data() + shape.first;
   for (int k = 0; k < shape.count; ++k) {
-    const Vec3 off = rot * shape_body[static_cast<size_t>(shape.first + k)];
-    sph_off[first + k] = off;
-    sph_pos[first + k] = x + off;
+    double off[3];
+    rot.apply(body[k].x(), body[k].y(), body[k].z(), off);
+    sph_off[first + k] = Vec3(off[0], off[1], off[2]);
+    sph_pos[first + k] = Vec3(x + off[0], y + off[1], z + off[2]);
   }
 }
 
@@ -138,8 +198,7 @@ void World::Impl::kickDriftPlace() {
   const double half = 0.5 * dt;
   parallelFor(numClumps(), threads, [&](int c) {
     kickClump(c, half);
-    driftClump(c);
-    placeMembers(c);
+    placeMembers(c, driftClump(c));
   });
   moveWalls();
 }

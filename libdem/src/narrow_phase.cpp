@@ -22,18 +22,46 @@ struct Contact {
   Vec3 rolling;  ///< rolling torque on the first body
 };
 
+/// Scales v, whose squared length was len2 and is now new2, back to its old length. Within a step the
+/// length changes by a few parts in 1e8, so the square root is a short series in the relative change
+/// (first omitted term below 4e-18 for |d| < 1e-4): a contact then takes one division here, no root.
+inline void restoreLength(Vec3& v, double len2, double new2) {
+  if (!(new2 > 0.0)) return;
+  const double d = (len2 - new2) / new2;
+  v *= std::abs(d) < 1e-4 ? 1.0 + d * (0.5 + d * (-0.125 + d * 0.0625)) : std::sqrt(1.0 + d);
+}
+
+/// Projects v onto the plane normal to n, keeping its length.
+inline void projectKeepingLength(Vec3& v, const Vec3& n) {
+  const double len2 = v.squaredNorm();
+  if (!(len2 > 0.0)) return;
+  v -= v.dot(n) * n;
+  restoreLength(v, len2, v.squaredNorm());
+}
+
+/// Carries a shear vector (friction spring, or a lasting bond) into the new tangent plane, keeping its
+/// length (Luding 2008), and turns it with the pair's mean spin about the normal.
+inline void carryShear(Vec3& v, const Vec3& n, const Vec3& wsum, double dt) {
+  const double len2 = v.squaredNorm();
+  if (!(len2 > 0.0)) return;
+  v -= v.dot(n) * n;
+  v -= (0.5 * dt * wsum.dot(n)) * n.cross(v);
+  restoreLength(v, len2, v.squaredNorm());
+}
+
 /// Normal, tangential and rolling law for one contact. n points from body 1 to body 2; vrel is the
 /// velocity of body 1 relative to body 2 at the contact point; wrel = w1 - w2, wsum = w1 + w2.
 template <class Law, bool kFriction, bool kRolling, bool kDamping>
 inline Contact resolve(const PairParams& pp, double overlap, const Vec3& n, const Vec3& vrel,
-                       const Vec3& wrel, const Vec3& wsum, double reff, double meff, double dt,
+                       const Vec3& wrel, const Vec3& wsum, double reff, double sqrt_meff, double dt,
                        bool was_active, Vec3* shear, Vec3* roll, BlockTotals& tot) {
   double kn, kt;
   Law::stiffness(pp, reff, overlap, kn, kt);
   const double vn = vrel.dot(n);
   double fn = kn * overlap;
+  double cn = 0.0, ct = 0.0;
   if constexpr (kDamping) {
-    const double cn = Law::normalDamping(pp, kn, meff);
+    Law::damping(pp, kn, sqrt_meff, cn, ct);
     fn += cn * vn;
     tot.dissipated_damping += cn * vn * vn * dt;
   }
@@ -43,32 +71,19 @@ inline Contact resolve(const PairParams& pp, double overlap, const Vec3& n, cons
   if constexpr (kFriction) {
     const Vec3 vt = vrel - vn * n;
     Vec3 xi = *shear;
-    if (was_active) {
-      // Carry the spring into the new tangent plane (Luding 2008), keep its length, and turn it with the
-      // pair's mean spin about the normal.
-      const double len2 = xi.squaredNorm();
-      if (len2 > 0.0) {
-        xi -= xi.dot(n) * n;
-        xi -= (0.5 * dt * wsum.dot(n)) * n.cross(xi);
-        const double new2 = xi.squaredNorm();
-        if (new2 > 0.0) xi *= std::sqrt(len2 / new2);
-      }
-    } else {
+    if (was_active)
+      carryShear(xi, n, wsum, dt);
+    else
       xi.setZero();
-    }
     xi += dt * vt;
     Vec3 ft = -kt * xi;
-    double ct = 0.0;
-    if constexpr (kDamping) {
-      ct = Law::tangentialDamping(pp, kt, meff);
-      ft -= ct * vt;
-    }
+    if constexpr (kDamping) ft -= ct * vt;
     const double fmax = pp.friction * fn_pos;
     const double ft2 = ft.squaredNorm();
     if (ft2 > fmax * fmax) {
       // Slip: the spring is cut back to carry mu F_n; the energy it releases is dissipated by friction.
       ft *= fmax / std::sqrt(ft2);
-      const Vec3 xi_slip = kt > 0.0 ? Vec3(-ft / kt) : Vec3::Zero();
+      const Vec3 xi_slip = kt > 0.0 ? Vec3((-1.0 / kt) * ft) : Vec3::Zero();
       tot.dissipated_friction += 0.5 * kt * (xi.squaredNorm() - xi_slip.squaredNorm());
       xi = xi_slip;
     } else if constexpr (kDamping) {
@@ -81,12 +96,7 @@ inline Contact resolve(const PairParams& pp, double overlap, const Vec3& n, cons
     // EPSD rolling spring: k_r = 2.25 k_n mu_r^2 R*^2, torque capped at mu_r R* F_n.
     const double kr = 2.25 * kn * pp.rolling * pp.rolling * reff * reff;
     Vec3 m = was_active ? *roll : Vec3::Zero();
-    const double len2 = m.squaredNorm();
-    if (len2 > 0.0) {
-      m -= m.dot(n) * n;
-      const double new2 = m.squaredNorm();
-      if (new2 > 0.0) m *= std::sqrt(len2 / new2);
-    }
+    projectKeepingLength(m, n);
     const Vec3 wr = wrel - wrel.dot(n) * n;
     m -= (kr * dt) * wr;
     const double mmax = pp.rolling * reff * fn_pos;
@@ -104,17 +114,6 @@ inline Contact resolve(const PairParams& pp, double overlap, const Vec3& n, cons
   }
   (void)wsum;
   return out;
-}
-
-/// Carries a shear vector of a lasting bond into the new tangent plane, keeping its length, and turns it
-/// with the pair's mean spin about the normal (as for the friction spring).
-inline void carryShear(Vec3& v, const Vec3& n, const Vec3& wsum, double dt) {
-  const double len2 = v.squaredNorm();
-  if (!(len2 > 0.0)) return;
-  v -= v.dot(n) * n;
-  v -= (0.5 * dt * wsum.dot(n)) * n.cross(v);
-  const double new2 = v.squaredNorm();
-  if (new2 > 0.0) v *= std::sqrt(len2 / new2);
 }
 
 }  // namespace
@@ -225,7 +224,7 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
       continue;
     }
     const double dist = std::sqrt(dist2);
-    const Vec3 n = dist > 0.0 ? Vec3(d / dist) : Vec3::UnitZ();
+    const Vec3 n = dist > 0.0 ? Vec3((1.0 / dist) * d) : Vec3::UnitZ();
     const double overlap = rsum - dist;
     const int ci = owner[i], cj = owner[j];
     const double li = rad[i] - 0.5 * overlap, lj = rad[j] - 0.5 * overlap;
@@ -237,14 +236,14 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
     Contact c;
     if (!kMastic || touching) {
       const double reff = rad[i] * rad[j] / rsum;
-      double meff = 0.0;
-      if constexpr (kDamping) meff = m.mass[ci] * m.mass[cj] / (m.mass[ci] + m.mass[cj]);
+      double sqrt_meff = 0.0;
+      if constexpr (kDamping) sqrt_meff = std::sqrt(m.mass[ci] * m.mass[cj] / (m.mass[ci] + m.mass[cj]));
       Vec3* shear = nullptr;
       Vec3* roll = nullptr;
       if constexpr (kFriction) shear = &m.pair_shear[p];
       if constexpr (kRolling) roll = &m.pair_roll[p];
-      c = resolve<Law, kFriction, kRolling, kDamping>(pp, overlap, n, vrel, wi - wj, wi + wj, reff, meff, dt,
-                                                      active[p] != 0, shear, roll, tot);
+      c = resolve<Law, kFriction, kRolling, kDamping>(pp, overlap, n, vrel, wi - wj, wi + wj, reff, sqrt_meff,
+                                                      dt, active[p] != 0, shear, roll, tot);
       active[p] = 1;
       ++tot.contacts;
       const double ratio = overlap / std::min(rad[i], rad[j]);
@@ -297,12 +296,14 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
     const Vec3& w = m.omega[c];
     const Vec3 vrel = m.vel[c] + w.cross(a) - vw;
     const PairParams& pp = m.pair_params[m.clump_material[c] * nmat + wall.def.material];
+    double sqrt_meff = 0.0;
+    if constexpr (kDamping) sqrt_meff = std::sqrt(m.mass[c]);
     Vec3* shear = nullptr;
     Vec3* roll = nullptr;
     if constexpr (kFriction) shear = &m.wpair_shear[p];
     if constexpr (kRolling) roll = &m.wpair_roll[p];
     const Contact ct = resolve<Law, kFriction, kRolling, kDamping>(
-        pp, overlap, n, vrel, w - wall.angular_velocity, w + wall.angular_velocity, rad[s], m.mass[c], dt,
+        pp, overlap, n, vrel, w - wall.angular_velocity, w + wall.angular_velocity, rad[s], sqrt_meff, dt,
         m.wpair_active[p] != 0, shear, roll, tot);
     m.wpair_active[p] = 1;
     m.wpair_force[p].force = ct.f;

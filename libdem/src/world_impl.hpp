@@ -55,7 +55,9 @@ struct PairParams {
   double kn = 0.0, kt = 0.0;          ///< linear stiffness, N/m
   double e_star = 0.0, g_star = 0.0;  ///< Hertz effective moduli, Pa
   double friction = 0.0;
-  double zeta = 0.0;     ///< damping ratio from the restitution coefficient
+  double zeta = 0.0;  ///< damping ratio from the restitution coefficient
+  /// Dashpot constants without the mass: c = damping * sqrt(m*) (linear) or damping * sqrt(k_n m*) (Hertz).
+  double damping_n = 0.0, damping_t = 0.0;
   double rolling = 0.0;  ///< EPSD rolling coefficient
   // Mastic bond (MasticDef); mastic_gap = 0 when the pair does not bond.
   MasticModel mastic = MasticModel::None;
@@ -87,6 +89,12 @@ struct BlockTotals {
   int contacts = 0, bonds = 0;
   double max_overlap_ratio = 0.0;
   int worst_clump = -1;
+};
+
+/// A unit quaternion (w, x, y, z) as plain scalars, passed from the drift to the placement of a clump's
+/// member spheres (integrate.cpp says why not as an Eigen quaternion).
+struct Rotor {
+  double w, x, y, z;
 };
 
 struct World::Impl {
@@ -194,8 +202,9 @@ struct World::Impl {
   // stages (integrate.cpp). Per-clump stages are fused into one pass over the clumps where they follow
   // each other: kick + drift + member refresh, and force sum + kick.
   void kickClump(int c, double half_dt);
-  void driftClump(int c);
+  Rotor driftClump(int c);  ///< returns the new orientation, also stored in orient[c]
   void placeMembers(int c);
+  void placeMembers(int c, const Rotor& orientation);
   void kickDriftPlace();  ///< first half kick, drift, member-sphere refresh; then the walls move
   void updateSpheres();
   bool needsRebuild() const;

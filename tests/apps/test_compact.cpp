@@ -15,6 +15,7 @@
 namespace {
 
 using clumpkit::test::BadCase;
+using clumpkit::test::kSmallMixtureHeightRiseMm;
 using clumpkit::test::readCsv;
 using clumpkit::test::runClumpkit;
 using clumpkit::test::scratchDir;
@@ -72,9 +73,9 @@ TEST(Compact, SmallGyratoryRunIsConsistent) {
   const double area = M_PI * 15.0 * 15.0;
   for (size_t i = 0; i < rows.size(); ++i) {
     const double height = rows[i][2];
-    // Height never grows once the pressure is on.
+    // Height never grows once the pressure is on (beyond a sphere rolling over a neighbour).
     if (i > 0) {
-      EXPECT_LE(height, rows[i - 1][2] * (1.0 + 1e-4)) << "gyration " << i;
+      EXPECT_LE(height, rows[i - 1][2] + kSmallMixtureHeightRiseMm) << "gyration " << i;
     }
     // Air voids, solid fraction and %Gmm follow from the height and the volumes.
     EXPECT_NEAR(rows[i][5], 1.0 - (stone + mastic) / (area * height), 1e-6);

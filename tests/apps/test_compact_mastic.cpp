@@ -14,6 +14,7 @@
 namespace {
 
 using clumpkit::test::BadCase;
+using clumpkit::test::kSmallMixtureHeightRiseMm;
 using clumpkit::test::runClumpkit;
 using clumpkit::test::scratchDir;
 using clumpkit::test::smallMixture;
@@ -73,7 +74,7 @@ TEST(CompactMastic, SmallBurgersRunFinishesAndCompacts) {
   for (size_t i = 0; i < heights.size(); ++i) {
     EXPECT_TRUE(std::isfinite(heights[i]) && heights[i] > 0.0) << "gyration " << i;
     if (i > 0) {
-      EXPECT_LE(heights[i], heights[i - 1] * (1.0 + 1e-4)) << "gyration " << i;
+      EXPECT_LE(heights[i], heights[i - 1] + kSmallMixtureHeightRiseMm) << "gyration " << i;
     }
   }
   EXPECT_LT(heights.back(), heights.front());
