@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 namespace clumpkit::app {
@@ -156,7 +157,17 @@ MixtureConfig parseMixture(const std::string& json_text, const std::string& file
   MixtureConfig c;
   c.file = file;
   {
+    // Numbers count by value: 2e5 and 200000 are the same stiffness (JSON keeps them apart as float and
+    // integer), so every number is hashed as a double.
     nlohmann::json kept = root;
+    const std::function<void(nlohmann::json&)> asDoubles = [&](nlohmann::json& v) {
+      if (v.is_number()) {
+        v = v.get<double>();
+      } else if (v.is_structured()) {
+        for (auto& item : v) asDoubles(item);
+      }
+    };
+    asDoubles(kept);
     kept.erase("output");
     if (kept.contains("procedure") && kept["procedure"].is_object())
       for (const char* key : {"gyrations", "n_ini", "n_des", "n_max"}) kept["procedure"].erase(key);

@@ -41,8 +41,9 @@ inline void halfAngle(double phi, double& c, double& s) {
 
 /// Rotor (world_impl.hpp) holds a quaternion as plain scalars. The drift and the placement of member spheres
 /// form one dependent chain per clump; Eigen's mix of scalar and packed stores of small vectors on the stack
-/// made that chain wait on failed store-to-load forwarding (a third of the drift's time), so this path stays
-/// in scalars from the loads of a clump's state to the stores of its new state.
+/// made that chain wait on failed store-to-load forwarding (perf put a third of the drift's samples on one
+/// such load), so this path stays in scalars from the loads of a clump's state to the stores of its new
+/// state.
 inline Rotor rotorOf(const Quat& q) { return {q.w(), q.x(), q.y(), q.z()}; }
 
 /// The rotation matrix of a unit quaternion, rows m[i].

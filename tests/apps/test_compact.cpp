@@ -120,7 +120,10 @@ TEST(Compact, ResumedGyrationsContinueBitForBit) {
   ASSERT_EQ(readCsv(dir / "split" / "out" / "compaction.csv", &header).size(), 4u);
   const std::string checkpoint = out + "/checkpoint.bin";
   ASSERT_TRUE(std::filesystem::exists(checkpoint));
-  const auto resumed = runClumpkit("compact " + writeMixture(dir / "split", six) + " -o " + out +
+  // The same mixture with a number written as an integer (smallMixture() has 2e6): still the same.
+  json six_again = six;
+  six_again["stone"]["normal_stiffness"] = 2000000;
+  const auto resumed = runClumpkit("compact " + writeMixture(dir / "split", six_again) + " -o " + out +
                                    " --threads 2 --resume " + checkpoint);
   ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
   EXPECT_NE(resumed.output.find("resumed from"), std::string::npos) << resumed.output;

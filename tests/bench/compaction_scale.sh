@@ -3,7 +3,7 @@
 # Issue 5 scale targets, measured through `clumpkit compact`:
 #   * wall time against clump count (default 250 500 1000 2000) for a 100 mm mould of the stones >= 4.75 mm
 #     of superpave-12.5, GYRATIONS gyrations each (default 5): it must grow linearly;
-#   * from the cost per time step, the estimate for 100 gyrations (period 0.05 s, the default) of the
+#   * from the cost per time step, the estimate for 100 gyrations (period 0.02 s, the default) of the
 #     ~1,000-clump 100 mm specimen (target < 10 min on 2 cores) and, with BIG=1, a short run of a 150 mm
 #     mould of the stones >= 2.36 mm (BIG_COUNT clumps, default 2000: the smallest stones set the time step
 #     as in the full specimen) extrapolated linearly to the 15,000-clump specimen (target < 2 h).
@@ -11,7 +11,7 @@
 # gyration and GYRATIONS gyrations); library conversion and settling are reported apart. Wall time depends
 # on the load of the machine (noted per run); processor time (all threads) is given too.
 # Knobs that shorten a measurement without changing the cost of a step: PERIOD (s per gyration, default
-# 0.05), SETTLE_S (longest settling, default 0.5), TIME_STEP (s, default "auto"). The estimates always use
+# 0.02), SETTLE_S (longest settling, default 0.5), TIME_STEP (s, default "auto"). The estimates always use
 # the default period and both the run's step and the "auto" one (summary time_step_safety, 0.5 by default,
 # x stable_time_step_s; or AUTO_STEP=s for a clumpkit that does not report them).
 # Shapes are converted once (first run) and the cache is copied to the later runs; CACHE=DIR seeds it.
@@ -28,7 +28,8 @@ build=${BUILD_DIR:-$repo/build}
 clumpkit=${CLUMPKIT:-$build/bin/clumpkit}
 counts=${COUNTS:-250 500 1000 2000}
 gyrations=${GYRATIONS:-5}
-period=${PERIOD:-0.05}
+period=${PERIOD:-0.02}
+default_period=0.02  # the mixture default of procedure.period_s, used by the 100-gyration estimates
 settle_s=${SETTLE_S:-0.5}
 time_step=${TIME_STEP:-auto}
 threads=${THREADS:-2}
@@ -91,15 +92,15 @@ run() {
   [[ -d $out/cache_$cutoff || ! -d $out/$name/shape_cache ]] || cp -r "$out/$name/shape_cache" "$out/cache_$cutoff"
   # Steps of the compaction stage: a quarter-gyration load ramp, then GYRATIONS gyrations.
   jq -r --arg name "$name" --argjson d "$diameter" --argjson cut "$cutoff" --argjson g "$gyrations" \
-    --argjson period "$period" --arg lb "$load_before" --arg la "$load_after" --arg auto_env "${AUTO_STEP:-0}" '
+    --argjson period "$period" --argjson p100 "$default_period" --arg lb "$load_before" --arg la "$load_after" --arg auto_env "${AUTO_STEP:-0}" '
     .time_step_s as $dt | (.time_step_safety // 0.2) as $safety
     | ($safety * (.stable_time_step_s // ($auto_env | tonumber / $safety))) as $auto
     | ((0.25 * $period / $dt | ceil) + $g * ($period / $dt | ceil)) as $steps
     | (.stage_wall_time_s.compaction / $steps) as $wall | (.stage_cpu_time_s.compaction / $steps) as $cpu
     | [$name, $d, $cut, .stones, .spheres, $dt, $auto, .stage_wall_time_s.preparation,
        .stage_wall_time_s.settle, .stage_wall_time_s.compaction, .stage_cpu_time_s.compaction, $steps,
-       ($wall * 1e6), ($cpu / .spheres * 1e6), (100 * 0.05 / $dt * $wall), (100 * 0.05 / $auto * $wall),
-       (100 * 0.05 / $dt * $cpu), (100 * 0.05 / $auto * $cpu), $lb, $la] | @csv' \
+       ($wall * 1e6), ($cpu / .spheres * 1e6), (100 * $p100 / $dt * $wall), (100 * $p100 / $auto * $wall),
+       (100 * $p100 / $dt * $cpu), (100 * $p100 / $auto * $cpu), $lb, $la] | @csv' \
     "$out/$name/summary.json" | tr -d '"' >>"$csv"
   jq -r .stones "$out/$name/summary.json"
 }
@@ -128,7 +129,7 @@ if [[ $big = 1 ]]; then
 fi
 
 echo "Shapes: $shapes; $gyrations gyrations of $period s; time step $time_step; --threads $threads;" \
-  "$(nproc) cores. Estimates: 100 gyrations of 0.05 s."
+  "$(nproc) cores. Estimates: 100 gyrations of $default_period s."
 echo
 echo "| run | mould (mm) | cut-off (mm) | stones | spheres | time step (s) | auto step (s) | library (s) | settle (s) | compaction (s) | CPU (s) | steps | wall us/step | CPU us per sphere-step | 100 gyr. wall, this step (min) | 100 gyr. wall, auto step (min) | load before/after |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
@@ -136,7 +137,7 @@ tail -n +2 "$csv" | awk -F, '{printf "| %s | %s | %s | %s | %s | %.3g | %.3g | %
   $1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15 / 60, $16 / 60, $19, $20}'
 echo
 # Linearity: processor time per step against stones (100 mm runs), and the CPU estimates for 100
-# gyrations of 0.05 s at the run's step and at "auto" (1 thread; 2 threads at best halve them).
+# gyrations of the default period at the run's step and at "auto" (1 thread; 2 threads at best halve them).
 awk -F, 'NR > 1 && $2 == 100 { n++; x += $4; y += $11 / $12; xx += $4 * $4; xy += $4 * $11 / $12;
     printf "  %d stones, %d spheres: %.3f CPU us per sphere-step; 100 gyrations: %.1f CPU min (this step), %.1f (auto)\n",
       $4, $5, $14, $17 / 60, $18 / 60 }
