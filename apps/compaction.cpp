@@ -485,7 +485,8 @@ struct CompactionCheckpoint {
   std::vector<CompactionRow> rows;
 };
 
-// Version 2: clumps numbered bottom to top. A version-1 checkpoint numbers the same stones differently.
+// Version 2: clumps numbered bottom to top, a default gyration period of 0.02 s, and libdem's contact and
+// drift arithmetic of 2026-12-17; a version-1 checkpoint would not continue bit for bit under any of them.
 constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 2";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
 constexpr double kPlatenMaxSpeed = 0.2;  ///< m/s: the servo platen's speed cap
@@ -536,7 +537,7 @@ void writeCompactionCheckpoint(const fs::path& path, const CompactionCheckpoint&
 }
 
 /// Reads a checkpoint into `c` and `world` (built from the same mixture); throws InputError naming the
-/// file when it is missing, damaged or from another mixture.
+/// file when it is missing, damaged, from another mixture or from another checkpoint format version.
 void readCompactionCheckpoint(const std::string& path, const MixtureConfig& config, CompactionCheckpoint* c,
                               dem::World& world) {
   std::ifstream in(path, std::ios::binary);
@@ -664,7 +665,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const std::vector<Vec3> positions = placeStones(stones, mould_radius, rng, &column_top);
   std::vector<Eigen::Quaterniond> orientations;
   for (size_t i = 0; i < stones.size(); ++i) orientations.push_back(randomOrientation(rng));
-  // Clumps (and so their member spheres) are numbered bottom to top: neighbours in space are neighbours in
+  // Clumps (and so their member spheres) are numbered bottom to top: stones at similar heights sit close in
   // memory, which keeps the pair loop in cache, and each thread's share of the clumps is one slab of the
   // specimen, so few pairs cross between threads.
   std::vector<size_t> bottom_up(stones.size());

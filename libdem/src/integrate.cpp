@@ -22,8 +22,8 @@ inline void halfAngle(double phi, double& c, double& s) {
   const double x = 0.5 * phi;
   const double ax = std::abs(x);
   if (ax < 1e-4) {
-    // The usual case (|omega| dt < 2e-4): two terms each, first omitted below 1e-18 relative. The shorter
-    // chain matters because the five rotations of a step depend on one another.
+    // The usual case (|omega| dt < 2e-4): two terms for the sine, three for the cosine, first omitted below
+    // 1e-18 relative. The shorter chain matters because the five rotations of a step depend on one another.
     const double x2 = x * x;
     s = x + x * x2 * (-1.0 / 6.0);
     c = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0));
@@ -91,12 +91,12 @@ inline void rotateAboutBodyAxis(double phi, double q[4], double l[3]) {
   l[j] = -sp * li + cp * lj;
 }
 
-/// Free rotation over h by the splitting 3-2-1-2-3 for world angular momentum (a, b, c) and inverse
+/// Free rotation over h by the splitting 3-2-1-2-3 for world angular momentum (lx, ly, lz) and inverse
 /// principal moments inv; returns the sum of the sub-step angles.
-inline double splitFreeRotation(Rotor& rotor, double a, double b, double c, const Vec3& inv, double h) {
+inline double splitFreeRotation(Rotor& rotor, double lx, double ly, double lz, const Vec3& inv, double h) {
   double q[4] = {rotor.w, rotor.x, rotor.y, rotor.z};
-  double l[3];
-  Rotation(rotor).applyTransposed(a, b, c, l);
+  double l[3];  // body frame
+  Rotation(rotor).applyTransposed(lx, ly, lz, l);
   const double i0 = inv.x(), i1 = inv.y(), i2 = inv.z();
   const double p3 = 0.5 * h * l[2] * i2;
   rotateAboutBodyAxis<2>(p3, q, l);
@@ -112,15 +112,16 @@ inline double splitFreeRotation(Rotor& rotor, double a, double b, double c, cons
   return std::abs(p3) + std::abs(p2) + std::abs(p1) + std::abs(p2b) + std::abs(p3b);
 }
 
-/// Rotation of the rotor by the world vector (a, b, c) * dt (left multiplication); returns the angle.
-inline double rotateWorld(Rotor& q, double a, double b, double c, double dt) {
-  const double w = std::sqrt(a * a + b * b + c * c);
+/// Rotation of the rotor by the world angular velocity (wx, wy, wz) over dt (left multiplication); returns
+/// the angle.
+inline double rotateWorld(Rotor& q, double wx, double wy, double wz, double dt) {
+  const double w = std::sqrt(wx * wx + wy * wy + wz * wz);
   const double phi = w * dt;
   if (!(phi > 0.0)) return 0.0;
   double cw, sw;
   halfAngle(phi, cw, sw);
   const double k = sw / w;
-  const double px = k * a, py = k * b, pz = k * c;  // (cw, p) * q
+  const double px = k * wx, py = k * wy, pz = k * wz;  // (cw, p) * q
   q = {cw * q.w - px * q.x - py * q.y - pz * q.z, cw * q.x + px * q.w + py * q.z - pz * q.y,
        cw * q.y - px * q.z + py * q.w + pz * q.x, cw * q.z + px * q.y - py * q.x + pz * q.w};
   return phi;
@@ -147,10 +148,10 @@ Rotor World::Impl::driftClump(int c) {
   pos[c] += h * vel[c];
   Rotor q = rotorOf(orient[c]);
   const Vec3& inv = inv_moments[c];
-  const double la = ang_mom[c].x(), lb = ang_mom[c].y(), lc = ang_mom[c].z();
+  const double lx = ang_mom[c].x(), ly = ang_mom[c].y(), lz = ang_mom[c].z();
   double angle = 0.0;
   if (isotropic[c]) {
-    angle = rotateWorld(q, inv(0) * la, inv(0) * lb, inv(0) * lc, h);
+    angle = rotateWorld(q, inv(0) * lx, inv(0) * ly, inv(0) * lz, h);
   } else {
     // A linear rotor (one zero moment, the other two equal) turns rigidly about L, which is normal to its
     // axis: exact.
@@ -162,9 +163,9 @@ Rotor World::Impl::driftClump(int c) {
         if (inv(k) != 0.0) (a < 0 ? a : b) = k;
     }
     if (zeros == 1 && std::abs(mom(a) - mom(b)) <= 1e-12 * mom.maxCoeff()) {
-      angle = rotateWorld(q, inv(a) * la, inv(a) * lb, inv(a) * lc, h);
-    } else if (la * la + lb * lb + lc * lc > 0.0) {
-      angle = splitFreeRotation(q, la, lb, lc, inv, h);
+      angle = rotateWorld(q, inv(a) * lx, inv(a) * ly, inv(a) * lz, h);
+    } else if (lx * lx + ly * ly + lz * lz > 0.0) {
+      angle = splitFreeRotation(q, lx, ly, lz, inv, h);
     }
   }
   const double k = 1.0 / std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
@@ -178,10 +179,10 @@ void World::Impl::placeMembers(int c) { placeMembers(c, rotorOf(orient[c])); }
 
 void World::Impl::placeMembers(int c, const Rotor& q) {
   const Rotation rot(q);
-  double lb[3], w[3];
-  rot.applyTransposed(ang_mom[c].x(), ang_mom[c].y(), ang_mom[c].z(), lb);
+  double l_body[3], w[3];
+  rot.applyTransposed(ang_mom[c].x(), ang_mom[c].y(), ang_mom[c].z(), l_body);
   const Vec3& inv = inv_moments[c];
-  rot.apply(inv.x() * lb[0], inv.y() * lb[1], inv.z() * lb[2], w);
+  rot.apply(inv.x() * l_body[0], inv.y() * l_body[1], inv.z() * l_body[2], w);
   omega[c] = Vec3(w[0], w[1], w[2]);
   const ShapeData& shape = shapes[static_cast<size_t>(clump_shape[c])];
   const double x = pos[c].x(), y = pos[c].y(), z = pos[c].z();

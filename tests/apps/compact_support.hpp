@@ -38,9 +38,8 @@ inline json smallMixture() {
 
 /// How far the platen may rise from one gyration to the next in smallMixture(), mm: 1 % of its smallest
 /// stone (4.75 mm). The specimen is two stones tall, so once the first gyration has packed it, a sphere
-/// rolling over its neighbour lifts the servo platen by a few hundredths of a millimetre (seen: up to
-/// 0.015 mm, depending on the round-off history); a real loss of pressure or a servo fault lifts it by far
-/// more.
+/// rolling over its neighbour can lift the servo platen a little: up to 0.014 mm was seen, depending on the
+/// round-off history. The height still has to fall overall (checked apart).
 constexpr double kSmallMixtureHeightRiseMm = 0.01 * 4.75;
 
 inline std::string writeMixture(const std::filesystem::path& dir, const json& mixture) {

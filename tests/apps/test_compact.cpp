@@ -141,6 +141,13 @@ TEST(Compact, ResumedGyrationsContinueBitForBit) {
   EXPECT_EQ(other.exit_code, 2) << other.output;
   EXPECT_NE(other.output.find("another mixture"), std::string::npos) << other.output;
   EXPECT_FALSE(std::filesystem::exists(dir / "other" / "out" / "summary.json"));
+  // A checkpoint of the older format (clumps numbered otherwise) is refused with the reason.
+  std::ofstream(dir / "other" / "old.bin") << "clumpkit-compact-checkpoint 1\n{}\n";
+  const auto old_format =
+      runClumpkit("compact " + writeMixture(dir / "other", six) + " -o " + (dir / "other" / "out").string() +
+                  " --resume " + (dir / "other" / "old.bin").string());
+  EXPECT_EQ(old_format.exit_code, 2) << old_format.output;
+  EXPECT_NE(old_format.output.find("another clumpkit version"), std::string::npos) << old_format.output;
   const auto missing = runClumpkit("compact " + writeMixture(dir / "other", six) + " -o " +
                                    (dir / "other" / "out").string() + " --resume " + out + "/nothing.bin");
   EXPECT_EQ(missing.exit_code, 2) << missing.output;
