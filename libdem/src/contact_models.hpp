@@ -3,6 +3,7 @@
 // features it turns on.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 #include "world_impl.hpp"
@@ -15,6 +16,10 @@ struct LinearLaw {
   static void stiffness(const PairParams& p, double /*reff*/, double /*overlap*/, double& kn, double& kt) {
     kn = p.kn;
     kt = p.kt;
+  }
+  static void setDampingConstants(PairParams& p) {
+    p.damping_n = 2.0 * p.zeta * std::sqrt(p.kn);
+    p.damping_t = 2.0 * p.zeta * std::sqrt(std::max(p.kt, 0.0));
   }
   static void damping(const PairParams& p, double /*kn*/, double sqrt_meff, double& cn, double& ct) {
     cn = p.damping_n * sqrt_meff;
@@ -37,6 +42,10 @@ struct HertzLaw {
     kt = 8.0 * p.g_star * a;
   }
   /// k_t / k_n = 6 G* / E* is fixed per material pair, so one square root of k_n serves both dashpots.
+  static void setDampingConstants(PairParams& p) {
+    p.damping_n = 2.0 * 0.9128709291752769 * p.zeta * std::sqrt(1.5);
+    p.damping_t = 2.0 * 0.9128709291752769 * p.zeta * std::sqrt(6.0 * p.g_star / p.e_star);
+  }
   static void damping(const PairParams& p, double kn, double sqrt_meff, double& cn, double& ct) {
     const double base = std::sqrt(kn) * sqrt_meff;
     cn = p.damping_n * base;

@@ -8,6 +8,7 @@
 #include <limits>
 #include <sstream>
 
+#include "contact_models.hpp"
 #include "world_impl.hpp"
 
 namespace clumpkit::dem {
@@ -296,14 +297,10 @@ void World::Impl::prepare() {
       p.g_star = 1.0 / ((2.0 - ma.poisson_ratio) / ga + (2.0 - mb.poisson_ratio) / gb);
       p.friction = std::min(ma.friction, mb.friction);
       p.zeta = dampingRatio(std::min(ma.restitution, mb.restitution));
-      if (any_hertz) {
-        // c_n = 2 sqrt(5/6) zeta sqrt(1.5 k_n m*), c_t = 2 sqrt(5/6) zeta sqrt(k_t m*), k_t = 6 G*/E* k_n.
-        p.damping_n = 2.0 * 0.9128709291752769 * p.zeta * std::sqrt(1.5);
-        p.damping_t = 2.0 * 0.9128709291752769 * p.zeta * std::sqrt(6.0 * p.g_star / p.e_star);
-      } else {
-        p.damping_n = 2.0 * p.zeta * std::sqrt(p.kn);
-        p.damping_t = 2.0 * p.zeta * std::sqrt(std::max(p.kt, 0.0));
-      }
+      if (any_hertz)
+        HertzLaw::setDampingConstants(p);
+      else
+        LinearLaw::setDampingConstants(p);
       p.rolling = std::min(ma.rolling_friction, mb.rolling_friction);
       if (!any_hertz && p.kt <= 0.0) p.friction = 0.0;
       any_friction |= p.friction > 0.0;
