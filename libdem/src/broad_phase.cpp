@@ -39,8 +39,8 @@ void World::Impl::saveActiveContacts() {
     if (!pair_active[p]) continue;
     old_i.push_back(pair_i[p]);
     old_j.push_back(pair_j[p]);
-    old_shear.push_back(any_friction ? pair_shear[p] : Vec3::Zero());
-    old_roll.push_back(any_rolling ? pair_roll[p] : Vec3::Zero());
+    if (any_friction) old_shear.push_back(pair_shear[p]);
+    if (any_rolling) old_roll.push_back(pair_roll[p]);
   }
   old_ws.clear();
   old_ww.clear();
@@ -50,8 +50,8 @@ void World::Impl::saveActiveContacts() {
     if (!wpair_active[p]) continue;
     old_ws.push_back(wpair_s[p]);
     old_ww.push_back(wpair_w[p]);
-    old_wshear.push_back(any_friction ? wpair_shear[p] : Vec3::Zero());
-    old_wroll.push_back(any_rolling ? wpair_roll[p] : Vec3::Zero());
+    if (any_friction) old_wshear.push_back(wpair_shear[p]);
+    if (any_rolling) old_wroll.push_back(wpair_roll[p]);
   }
   old_bi.clear();
   old_bj.clear();
@@ -111,7 +111,7 @@ void World::Impl::rebuildNeighbours() {
   const int ncell = nx * ny * nz;
 
   // Counting sort of the spheres into cells (ascending index inside a cell).
-  cell_start.assign(static_cast<size_t>(ncell) + 1, 0);
+  assignTight(cell_start, static_cast<size_t>(ncell) + 1, 0);
   sphere_cell.resize(static_cast<size_t>(ns));
   for (int s = 0; s < ns; ++s) {
     const Vec3& x = sph_pos[s];
@@ -194,10 +194,10 @@ void World::Impl::rebuildNeighbours() {
   }
   const int np = owner_start[ns];
   const int nwp = wall_start[ns];
-  pair_i.resize(static_cast<size_t>(np));
-  pair_j.resize(static_cast<size_t>(np));
-  wpair_s.resize(static_cast<size_t>(nwp));
-  wpair_w.resize(static_cast<size_t>(nwp));
+  resizeTight(pair_i, static_cast<size_t>(np));
+  resizeTight(pair_j, static_cast<size_t>(np));
+  resizeTight(wpair_s, static_cast<size_t>(nwp));
+  resizeTight(wpair_w, static_cast<size_t>(nwp));
   {
     size_t at = 0, wat = 0;
     for (int t = 0; t < used_threads; ++t) {
@@ -207,6 +207,9 @@ void World::Impl::rebuildNeighbours() {
       const auto& win = thread_wpairs[static_cast<size_t>(t)];
       std::copy(win.begin(), win.end(), wpair_w.begin() + static_cast<std::ptrdiff_t>(wat));
       wat += win.size();
+      // Kept for the next rebuild, without the spare half that push_back's doubling may leave.
+      resizeTight(thread_pairs[static_cast<size_t>(t)], in.size());
+      resizeTight(thread_wpairs[static_cast<size_t>(t)], win.size());
     }
   }
   for (int s = 0; s < ns; ++s) {
@@ -215,24 +218,24 @@ void World::Impl::rebuildNeighbours() {
   }
 
   // Carry the history of contacts that were active.
-  pair_active.assign(static_cast<size_t>(np), 0);
-  wpair_active.assign(static_cast<size_t>(nwp), 0);
-  pair_force.resize(static_cast<size_t>(np));
-  wpair_force.resize(static_cast<size_t>(nwp));
-  wpair_wall_vel.resize(static_cast<size_t>(nwp));
+  assignTight(pair_active, static_cast<size_t>(np), 0);
+  assignTight(wpair_active, static_cast<size_t>(nwp), 0);
+  resizeTight(pair_force, static_cast<size_t>(np));
+  resizeTight(wpair_force, static_cast<size_t>(nwp));
+  resizeTight(wpair_wall_vel, static_cast<size_t>(nwp));
   if (any_friction) {
-    pair_shear.assign(static_cast<size_t>(np), Vec3::Zero());
-    wpair_shear.assign(static_cast<size_t>(nwp), Vec3::Zero());
+    assignTight(pair_shear, static_cast<size_t>(np), Vec3::Zero());
+    assignTight(wpair_shear, static_cast<size_t>(nwp), Vec3::Zero());
   }
   if (any_rolling) {
-    pair_roll.assign(static_cast<size_t>(np), Vec3::Zero());
-    wpair_roll.assign(static_cast<size_t>(nwp), Vec3::Zero());
-    pair_roll_torque.resize(static_cast<size_t>(np));
-    wpair_roll_torque.resize(static_cast<size_t>(nwp));
+    assignTight(pair_roll, static_cast<size_t>(np), Vec3::Zero());
+    assignTight(wpair_roll, static_cast<size_t>(nwp), Vec3::Zero());
+    resizeTight(pair_roll_torque, static_cast<size_t>(np));
+    resizeTight(wpair_roll_torque, static_cast<size_t>(nwp));
   }
   if (any_mastic) {
-    pair_mastic.assign(static_cast<size_t>(np), MasticState{});
-    pair_live.assign(static_cast<size_t>(np), 0);
+    assignTight(pair_mastic, static_cast<size_t>(np), MasticState{});
+    assignTight(pair_live, static_cast<size_t>(np), 0);
   }
   const int nold = static_cast<int>(old_i.size());
   const int nbold = static_cast<int>(old_bi.size());
@@ -274,28 +277,27 @@ void World::Impl::rebuildNeighbours() {
       }
     }
   });
+  // The carried history lives on in the new list; the old one is scratch until the next rebuild.
+  for (auto* v : {&old_i, &old_j, &old_ws, &old_ww, &old_bi, &old_bj}) freeMemory(*v);
+  for (auto* v : {&old_shear, &old_roll, &old_wshear, &old_wroll}) freeMemory(*v);
+  freeMemory(old_bstate);
   // Pairs carried over as active but not evaluated yet hold no force.
   for (int p = 0; p < np; ++p)
-    if (pair_active[p]) pair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero(), 0.0};
+    if (pair_active[p]) pair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero()};
   if (any_mastic)
     for (int p = 0; p < np; ++p)
-      if (pair_live[p]) pair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero(), 0.0};
+      if (pair_live[p]) pair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero()};
   for (int p = 0; p < nwp; ++p)
-    if (wpair_active[p]) wpair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero(), 0.0};
+    if (wpair_active[p]) wpair_force[p] = WallForce{Vec3::Zero(), Vec3::Zero(), 0.0};
 
-  // Per-clump adjacency (2 * pair + side) in pair order: the fixed order of the force sums.
-  adj_start.assign(static_cast<size_t>(nc) + 1, 0);
-  for (int p = 0; p < np; ++p) {
-    ++adj_start[static_cast<size_t>(sph_clump[pair_i[p]]) + 1];
-    ++adj_start[static_cast<size_t>(sph_clump[pair_j[p]]) + 1];
-  }
+  // Per clump, the pairs where one of its spheres is the partner, in pair order: with the pairs its spheres
+  // own (contiguous), the fixed order of the force sums.
+  assignTight(adj_start, static_cast<size_t>(nc) + 1, 0);
+  for (int p = 0; p < np; ++p) ++adj_start[static_cast<size_t>(sph_clump[pair_j[p]]) + 1];
   for (int c = 0; c < nc; ++c) adj_start[c + 1] += adj_start[c];
-  adj.resize(static_cast<size_t>(adj_start[nc]));
+  resizeTight(adj, static_cast<size_t>(adj_start[nc]));
   adj_cursor.assign(adj_start.begin(), adj_start.end() - 1);
-  for (int p = 0; p < np; ++p) {
-    adj[static_cast<size_t>(adj_cursor[sph_clump[pair_i[p]]]++)] = 2 * p;
-    adj[static_cast<size_t>(adj_cursor[sph_clump[pair_j[p]]]++)] = 2 * p + 1;
-  }
+  for (int p = 0; p < np; ++p) adj[static_cast<size_t>(adj_cursor[sph_clump[pair_j[p]]]++)] = p;
 
   for (int c = 0; c < nc; ++c) {
     ref_pos[c] = pos[c];

@@ -265,16 +265,6 @@ void World::loadCheckpoint(std::istream& in) {
   m.dirty = true;
   m.updateSpheres();
   m.rebuildNeighbours();
-  // Records of the restored contacts, so contacts() and the wall totals read right before the next step.
-  for (size_t p = 0; p < m.pair_i.size(); ++p)
-    if (m.pair_active[p]) {
-      const int i = m.pair_i[p], j = m.pair_j[p];
-      m.pair_force[p].half_overlap =
-          0.5 * std::max(0.0, m.sph_rad[i] + m.sph_rad[j] - (m.sph_pos[j] - m.sph_pos[i]).norm());
-    }
-  m.old_bi.clear();
-  m.old_bj.clear();
-  m.old_bstate.clear();
 }
 
 }  // namespace clumpkit::dem

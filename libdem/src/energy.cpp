@@ -102,7 +102,7 @@ std::vector<ContactInfo> World::contacts() const {
     c.b = m.sph_clump[j];
     c.sphere_a = i;
     c.sphere_b = j;
-    c.overlap = 2.0 * m.pair_force[p].half_overlap;
+    c.overlap = std::max(0.0, m.sph_rad[i] + m.sph_rad[j] - dist);
     c.point = m.sph_pos[i] + (m.sph_rad[i] - 0.5 * c.overlap) * n;
     c.force = m.pair_force[p].force;
     out.push_back(c);

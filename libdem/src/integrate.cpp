@@ -191,7 +191,6 @@ void World::Impl::placeMembers(int c, const Rotor& q) {
   for (int k = 0; k < shape.count; ++k) {
     double off[3];
     rot.apply(body[k].x(), body[k].y(), body[k].z(), off);
-    sph_off[first + k] = Vec3(off[0], off[1], off[2]);
     sph_pos[first + k] = Vec3(x + off[0], y + off[1], z + off[2]);
   }
 }

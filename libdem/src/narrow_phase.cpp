@@ -177,7 +177,6 @@ template <class Law, bool kFriction, bool kRolling, bool kDamping, bool kMastic>
 void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
   const double dt = m.dt;
   const Vec3* __restrict pos = m.sph_pos.data();
-  const Vec3* __restrict off = m.sph_off.data();
   const double* __restrict rad = m.sph_rad.data();
   const int* __restrict owner = m.sph_clump.data();
   const int* __restrict pj = m.pair_j.data();
@@ -228,7 +227,8 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
     const double overlap = rsum - dist;
     const int ci = owner[i], cj = owner[j];
     const double li = rad[i] - 0.5 * overlap, lj = rad[j] - 0.5 * overlap;
-    const Vec3 ai = off[i] + li * n, aj = off[j] - lj * n;
+    // Arms from the clump centres; x_sphere - x_centre recovers the member offset to within round-off.
+    const Vec3 ai = (pos[i] - m.pos[ci]) + li * n, aj = (pos[j] - m.pos[cj]) - lj * n;
     const Vec3& wi = m.omega[ci];
     const Vec3& wj = m.omega[cj];
     const Vec3 vrel = m.vel[ci] + wi.cross(ai) - m.vel[cj] - wj.cross(aj);
@@ -264,8 +264,7 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
       m.pair_live[p] = 1;
     }
     rec[p].force = c.f;
-    rec[p].moment = n.cross(c.f);
-    rec[p].half_overlap = 0.5 * overlap;
+    rec[p].torque = ai.cross(c.f);
     if constexpr (kRolling) m.pair_roll_torque[p] = c.rolling;
   }
 
@@ -290,7 +289,7 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
     }
     const int c = owner[s];
     const double lever = rad[s] - 0.5 * overlap;
-    const Vec3 a = off[s] + lever * n;
+    const Vec3 a = (pos[s] - m.pos[c]) + lever * n;
     const Vec3 cp = pos[s] + lever * n;
     const Vec3 vw = wallVelocity(wall, cp);
     const Vec3& w = m.omega[c];
@@ -307,7 +306,7 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
         m.wpair_active[p] != 0, shear, roll, tot);
     m.wpair_active[p] = 1;
     m.wpair_force[p].force = ct.f;
-    m.wpair_force[p].moment = n.cross(ct.f);
+    m.wpair_force[p].torque = a.cross(ct.f);
     m.wpair_force[p].half_overlap = 0.5 * overlap;
     m.wpair_wall_vel[p] = vw;
     if constexpr (kRolling) m.wpair_roll_torque[p] = ct.rolling;
@@ -396,30 +395,29 @@ void World::Impl::reduceClump(int c) {
   }
   const bool rolling = any_rolling;
   const std::uint8_t* in_force = any_mastic ? pair_live.data() : pair_active.data();
-  for (int e = adj_start[c]; e < adj_start[c + 1]; ++e) {
-    const int p = adj[e] >> 1;
-    if (!in_force[p]) continue;
-    const PairForce& rec = pair_force[p];
-    if (adj[e] & 1) {
-      const int s = pair_j[p];
-      f -= rec.force;
-      t += rec.force.cross(sph_off[s]) + (sph_rad[s] - rec.half_overlap) * rec.moment;
-      if (rolling) t -= pair_roll_torque[p];
-    } else {
-      const int s = pair_i[p];
-      f += rec.force;
-      t += sph_off[s].cross(rec.force) + (sph_rad[s] - rec.half_overlap) * rec.moment;
-      if (rolling) t += pair_roll_torque[p];
-    }
-  }
   const int first = clump_first[c];
   const int last = first + shapes[static_cast<size_t>(clump_shape[c])].count;
+  // Pairs the clump's spheres own, then those where it is the partner: a fixed order for any thread count.
+  for (int p = owner_start[first]; p < owner_start[last]; ++p) {
+    if (!in_force[p]) continue;
+    f += pair_force[p].force;
+    t += pair_force[p].torque;
+    if (rolling) t += pair_roll_torque[p];
+  }
+  for (int e = adj_start[c]; e < adj_start[c + 1]; ++e) {
+    const int p = adj[e];
+    if (!in_force[p]) continue;
+    const PairForce& rec = pair_force[p];
+    const Vec3 first_to_here = pos[c] - pos[sph_clump[pair_i[p]]];
+    f -= rec.force;
+    t += first_to_here.cross(rec.force) - rec.torque;
+    if (rolling) t -= pair_roll_torque[p];
+  }
   for (int p = wall_start[first]; p < wall_start[last]; ++p) {
     if (!wpair_active[p]) continue;
-    const PairForce& rec = wpair_force[p];
-    const int s = wpair_s[p];
+    const WallForce& rec = wpair_force[p];
     f += rec.force;
-    t += sph_off[s].cross(rec.force) + (sph_rad[s] - rec.half_overlap) * rec.moment;
+    t += rec.torque;
     if (rolling) t += wpair_roll_torque[p];
   }
   if (any_local_damping) {

@@ -235,7 +235,6 @@ ClumpId World::addClump(const ClumpDef& def) {
   const ClumpId id = static_cast<ClumpId>(m.pos.size() - 1);
   for (int k = 0; k < shape.count; ++k) {
     const Vec3 off = rot * m.shape_body[static_cast<size_t>(shape.first + k)];
-    m.sph_off.push_back(off);
     m.sph_pos.push_back(def.position + off);
     m.sph_rad.push_back(m.shape_radius[static_cast<size_t>(shape.first + k)]);
     m.sph_clump.push_back(id);
@@ -353,6 +352,11 @@ void World::Impl::prepare() {
     ext_force.resize(pos.size(), Vec3::Zero());
     ext_torque.resize(pos.size(), Vec3::Zero());
   }
+  // Clumps are added one by one, so these arrays grew by doubling: give back the spare capacity.
+  auto shrink = [](auto&... v) { (v.shrink_to_fit(), ...); };
+  shrink(pos, vel, ang_mom, omega, force, torque, orient, mass, inv_mass, moments, inv_moments, isotropic,
+         clump_shape, clump_material, clump_first, ref_pos, ref_angle, sph_pos, sph_rad, sph_clump,
+         shape_body, shape_radius);
   prepared = true;
   updateSpheres();
   rebuildNeighbours();
@@ -525,7 +529,6 @@ void World::setPose(ClumpId id, const Vec3& position, const Quat& orientation) {
   m.ang_mom[c] = rot * body_l;
   for (int k = 0; k < shape.count; ++k) {
     const Vec3 off = rot * m.shape_body[static_cast<size_t>(shape.first + k)];
-    m.sph_off[static_cast<size_t>(m.clump_first[c] + k)] = off;
     m.sph_pos[static_cast<size_t>(m.clump_first[c] + k)] = position + off;
   }
   m.dirty = true;  // contacts are searched again before the next force evaluation
@@ -582,7 +585,7 @@ std::size_t World::memoryBytes() const {
   total += bytes(m.orient) + bytes(m.mass) + bytes(m.inv_mass) + bytes(m.moments) + bytes(m.inv_moments);
   total += bytes(m.isotropic) + bytes(m.clump_shape) + bytes(m.clump_material) + bytes(m.clump_first);
   total += bytes(m.ref_pos) + bytes(m.ref_angle) + bytes(m.ext_force) + bytes(m.ext_torque);
-  total += bytes(m.sph_pos) + bytes(m.sph_off) + bytes(m.sph_rad) + bytes(m.sph_clump);
+  total += bytes(m.sph_pos) + bytes(m.sph_rad) + bytes(m.sph_clump);
   total += bytes(m.walls) + bytes(m.wall_ref) + bytes(m.wall_contacts) + bytes(m.wall_kn) +
            bytes(m.wall_spring) + bytes(m.pair_params);
   total +=
@@ -595,6 +598,12 @@ std::size_t World::memoryBytes() const {
   total +=
       bytes(m.pair_mastic) + bytes(m.pair_live) + bytes(m.old_bi) + bytes(m.old_bj) + bytes(m.old_bstate);
   total += bytes(m.cell_start) + bytes(m.cell_items) + bytes(m.sphere_cell) + bytes(m.block_totals);
+  for (const auto& v : m.thread_pairs) total += bytes(v);
+  for (const auto& v : m.thread_wpairs) total += bytes(v);
+  total += bytes(m.thread_pairs) + bytes(m.thread_wpairs) + bytes(m.adj_cursor) + bytes(m.clump_loss);
+  // Carried contacts: empty between rebuilds except right after a restore.
+  total += bytes(m.old_i) + bytes(m.old_j) + bytes(m.old_shear) + bytes(m.old_roll) + bytes(m.old_ws) +
+           bytes(m.old_ww) + bytes(m.old_wshear) + bytes(m.old_wroll) + bytes(m.old_bstate);
   return total;
 }
 

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -77,11 +78,51 @@ struct MasticState {
 };
 
 /// Per-pair force record written by the pair kernel and summed per clump in a fixed order.
+/// The second clump's torque follows from the first's: both arms end at the same contact point, so
+/// t_second = -torque + (x_second - x_first) x force. Storing one torque instead of a normal moment and an
+/// overlap keeps the record at 48 bytes (the Verlet list holds about four pairs per contact).
 struct PairForce {
-  Vec3 force;   ///< on the first sphere (wall pairs: on the sphere)
-  Vec3 moment;  ///< n x force; the torque about a sphere centre is lever * moment
+  Vec3 force;   ///< on the first sphere's clump, N
+  Vec3 torque;  ///< of force about the first clump's centre of mass, N m
+};
+
+/// Sphere-wall force record; the overlap feeds the wall servo every step.
+struct WallForce {
+  Vec3 force;   ///< on the sphere's clump, N
+  Vec3 torque;  ///< about the clump's centre of mass, N m
   double half_overlap;
 };
+
+/// Resizes v to n with little spare capacity: per-pair arrays follow the neighbour count up and down at
+/// every rebuild, and std::vector's doubling would let them hold up to twice the memory they use.
+template <class V>
+bool capacityFits(const V& v, std::size_t n) {
+  return n <= v.capacity() && v.capacity() <= n + n / 4 + 64;
+}
+template <class V>
+void resizeTight(V& v, std::size_t n) {
+  if (!capacityFits(v, n)) {
+    V fresh;
+    fresh.reserve(n + n / 16 + 16);
+    fresh.assign(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(std::min(n, v.size())));
+    v.swap(fresh);
+  }
+  v.resize(n);
+}
+template <class V>
+void assignTight(V& v, std::size_t n, const typename V::value_type& value) {
+  if (!capacityFits(v, n)) {
+    V fresh;
+    fresh.reserve(n + n / 16 + 16);
+    v.swap(fresh);
+  }
+  v.assign(n, value);
+}
+/// Frees a scratch vector's memory.
+template <class V>
+void freeMemory(V& v) {
+  V().swap(v);
+}
 
 /// Sum of per-block partial results, combined in block order so totals do not depend on threads.
 struct BlockTotals {
@@ -124,7 +165,6 @@ struct World::Impl {
 
   // ---- per member sphere (SoA)
   std::vector<Vec3> sph_pos;  ///< world position, refreshed after the drift
-  std::vector<Vec3> sph_off;  ///< world offset from the clump centre of mass
   std::vector<double> sph_rad;
   std::vector<ClumpId> sph_clump;
   double min_radius = 0.0, max_radius = 0.0;
@@ -153,7 +193,7 @@ struct World::Impl {
   std::vector<std::uint8_t> pair_active;
   std::vector<PairForce> pair_force;
   std::vector<Vec3> pair_roll_torque;
-  std::vector<int> adj_start, adj;  ///< per clump: 2 * pair + side
+  std::vector<int> adj_start, adj;  ///< per clump: pairs where its sphere is the partner (pair_j)
   // mastic only (any_mastic): bond state, and pairs in force (touching or bonded) for the force sums
   std::vector<MasticState> pair_mastic;
   std::vector<std::uint8_t> pair_live;
@@ -163,7 +203,7 @@ struct World::Impl {
   std::vector<int> wall_start;  ///< per sphere (size nspheres + 1)
   std::vector<Vec3> wpair_shear, wpair_roll;
   std::vector<std::uint8_t> wpair_active;
-  std::vector<PairForce> wpair_force;
+  std::vector<WallForce> wpair_force;
   std::vector<Vec3> wpair_roll_torque;
   std::vector<Vec3> wpair_wall_vel;  ///< wall surface velocity at the contact (wall work)
 

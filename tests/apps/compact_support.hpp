@@ -36,10 +36,21 @@ inline json smallMixture() {
   })");
 }
 
-/// How far the platen may rise from one gyration to the next in smallMixture(), mm: 1 % of its smallest
-/// stone (4.75 mm). The specimen is two stones tall, so once the first gyration has packed it, a sphere
-/// rolling over its neighbour can lift the servo platen a little: up to 0.014 mm was seen, depending on the
-/// round-off history. The height still has to fall overall (checked apart).
+/// smallMixture() in a 50 mm mould with 60 g of stones: about 170 stones, four or five tall, a run of about
+/// two seconds. smallMixture() itself (33 stones, two tall) is so small that one stone rolling over another
+/// can lift the platen by a tenth of a millimetre in one gyration, so the height checks use this one.
+inline json mediumMixture() {
+  json m = smallMixture();
+  m["mould"]["diameter_mm"] = 50;
+  m["specimen"]["mass_g"] = 60;
+  m["settle"]["max_s"] = 0.3;
+  return m;
+}
+
+/// How far the platen may rise from one gyration to the next in a small specimen, mm: 1 % of its smallest
+/// stone (4.75 mm). Once the first gyration has packed a specimen only a few stones tall, a stone rolling
+/// over its neighbour can lift the servo platen a little: up to 0.023 mm was seen in mediumMixture(),
+/// depending on the round-off history. The height still has to fall overall (checked apart).
 constexpr double kSmallMixtureHeightRiseMm = 0.01 * 4.75;
 
 inline std::string writeMixture(const std::filesystem::path& dir, const json& mixture) {

@@ -16,6 +16,7 @@ namespace {
 
 using clumpkit::test::BadCase;
 using clumpkit::test::kSmallMixtureHeightRiseMm;
+using clumpkit::test::mediumMixture;
 using clumpkit::test::readCsv;
 using clumpkit::test::runClumpkit;
 using clumpkit::test::scratchDir;
@@ -47,7 +48,9 @@ TEST(Compact, BadMixturesExitTwoAndNameTheField) {
 
 TEST(Compact, SmallGyratoryRunIsConsistent) {
   const auto dir = scratchDir("compact_small");
-  const json mixture = smallMixture();
+  const json mixture = mediumMixture();
+  const double diameter_mm = mixture["mould"]["diameter_mm"].get<double>();
+  const double mass_g = mixture["specimen"]["mass_g"].get<double>();
   const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
   ASSERT_EQ(result.exit_code, 0) << result.output;
   // The progress line names the stage and gives gyration, rate, time left and height.
@@ -60,7 +63,7 @@ TEST(Compact, SmallGyratoryRunIsConsistent) {
   // Class masses match the gradation (50 % of the stone mass in each of the two classes) within 1 %.
   ASSERT_EQ(summary["size_classes"].size(), 2u);
   for (const auto& c : summary["size_classes"])
-    EXPECT_NEAR(c["mass_g"].get<double>() / (0.5 * 12.0), 1.0, 0.01) << c.dump();
+    EXPECT_NEAR(c["mass_g"].get<double>() / (0.5 * mass_g), 1.0, 0.01) << c.dump();
 
   std::string header;
   const auto rows = readCsv(dir / "out" / "compaction.csv", &header);
@@ -70,7 +73,7 @@ TEST(Compact, SmallGyratoryRunIsConsistent) {
   ASSERT_EQ(rows.size(), 7u);  // gyration 0 (pressure applied) and 6 gyrations
   const double stone = summary["stone_volume_mm3"].get<double>();
   const double mastic = summary["mastic_volume_mm3"].get<double>();
-  const double area = M_PI * 15.0 * 15.0;
+  const double area = M_PI * 0.25 * diameter_mm * diameter_mm;
   for (size_t i = 0; i < rows.size(); ++i) {
     const double height = rows[i][2];
     // Height never grows once the pressure is on (beyond a sphere rolling over a neighbour).
@@ -91,7 +94,7 @@ TEST(Compact, SmallGyratoryRunIsConsistent) {
   EXPECT_EQ(sphere_header, "clump,x,y,z,r");
   EXPECT_EQ(static_cast<int>(spheres.size()), summary["spheres"].get<int>());
   for (const auto& s : spheres) {
-    EXPECT_LT(std::hypot(s[1], s[2]) + s[4], 15.0 * 1.02);
+    EXPECT_LT(std::hypot(s[1], s[2]) + s[4], 0.5 * diameter_mm * 1.02);
     EXPECT_GT(s[3] + 0.1 * s[4], s[4]);
     EXPECT_LT(s[3] + s[4], rows.back()[2] * 1.02);
   }

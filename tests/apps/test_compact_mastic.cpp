@@ -53,8 +53,10 @@ TEST(CompactMastic, BadMasticKeysExitTwoAndNameTheField) {
 
 TEST(CompactMastic, SmallBurgersRunFinishesAndCompacts) {
   const auto dir = scratchDir("compact_mastic_small");
-  const auto result =
-      runClumpkit("compact " + writeMixture(dir, masticMixture()) + " -o " + (dir / "out").string());
+  json mixture = masticMixture();
+  const json medium = clumpkit::test::mediumMixture();
+  for (const char* key : {"mould", "specimen", "settle"}) mixture[key] = medium[key];
+  const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
   ASSERT_EQ(result.exit_code, 0) << result.output;
   std::ifstream summary_file(dir / "out" / "summary.json");
   const json summary = json::parse(summary_file);
