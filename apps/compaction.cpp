@@ -243,19 +243,24 @@ class PlacementGrid {
   std::vector<double> radii_;
 };
 
-/// Places the stones without overlap (of their bounding spheres) in a tall column inside the mould,
-/// largest first, at random positions and orientations. Returns the centre positions.
+/// Places the stones without overlap (of their bounding spheres) in a tall column inside the mould, in a
+/// seeded random order of sizes, at random positions. Returns the centre positions. The random order makes
+/// a mixed column, as a laboratory pours a mixed batch; placing the largest first would build a column
+/// graded from coarse at the bottom to fine at the top.
 std::vector<Vec3> placeStones(const std::vector<Stone>& stones, double mould_radius, std::mt19937_64& rng,
                               double* column_top) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<size_t> order(stones.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(),
-                   [&](size_t a, size_t b) { return stones[a].bound_m > stones[b].bound_m; });
+  // Fisher-Yates with our own index draw: std::shuffle's sequence differs between standard libraries.
+  for (size_t i = order.size(); i > 1; --i) {
+    const size_t k = std::min(i - 1, static_cast<size_t>(u(rng) * static_cast<double>(i)));
+    std::swap(order[i - 1], order[k]);
+  }
   double max_bound = 0.0;
   for (const auto& s : stones) max_bound = std::max(max_bound, s.bound_m);
   PlacementGrid grid(2.0 * max_bound);
   std::vector<Vec3> positions(stones.size(), Vec3::Zero());
-  std::uniform_real_distribution<double> u(0.0, 1.0);
   double top = 0.0;
   double floor_z = 0.0;  // rises as layers fill so that tries concentrate near the current top
   for (size_t n = 0; n < order.size(); ++n) {

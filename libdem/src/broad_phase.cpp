@@ -281,14 +281,13 @@ void World::Impl::rebuildNeighbours() {
   for (auto* v : {&old_i, &old_j, &old_ws, &old_ww, &old_bi, &old_bj}) freeMemory(*v);
   for (auto* v : {&old_shear, &old_roll, &old_wshear, &old_wroll}) freeMemory(*v);
   freeMemory(old_bstate);
-  // Pairs carried over as active but not evaluated yet hold no force.
-  for (int p = 0; p < np; ++p)
-    if (pair_active[p]) pair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero()};
-  if (any_mastic)
-    for (int p = 0; p < np; ++p)
-      if (pair_live[p]) pair_force[p] = PairForce{Vec3::Zero(), Vec3::Zero()};
-  for (int p = 0; p < nwp; ++p)
-    if (wpair_active[p]) wpair_force[p] = WallForce{Vec3::Zero(), Vec3::Zero(), 0.0};
+  // No pair holds a force until it is evaluated; the force sums rely on zero records (reduceClump).
+  std::fill(pair_force.begin(), pair_force.end(), PairForce{Vec3::Zero(), Vec3::Zero()});
+  std::fill(wpair_force.begin(), wpair_force.end(), WallForce{Vec3::Zero(), Vec3::Zero(), 0.0});
+  if (any_rolling) {
+    std::fill(pair_roll_torque.begin(), pair_roll_torque.end(), Vec3::Zero());
+    std::fill(wpair_roll_torque.begin(), wpair_roll_torque.end(), Vec3::Zero());
+  }
 
   // Per clump, the pairs where one of its spheres is the partner, in pair order: with the pairs its spheres
   // own (contiguous), the fixed order of the force sums.
@@ -297,13 +296,15 @@ void World::Impl::rebuildNeighbours() {
   for (int c = 0; c < nc; ++c) adj_start[c + 1] += adj_start[c];
   resizeTight(adj, static_cast<size_t>(adj_start[nc]));
   adj_cursor.assign(adj_start.begin(), adj_start.end() - 1);
-  for (int p = 0; p < np; ++p) adj[static_cast<size_t>(adj_cursor[sph_clump[pair_j[p]]]++)] = p;
+  for (int p = 0; p < np; ++p)
+    adj[static_cast<size_t>(adj_cursor[sph_clump[pair_j[p]]]++)] = PartnerPair{p, sph_clump[pair_i[p]]};
 
   for (int c = 0; c < nc; ++c) {
     ref_pos[c] = pos[c];
     ref_angle[c] = 0.0;
   }
   wall_ref = walls;
+  clumps_past_skin = -1;  // counted against the old reference poses
 }
 
 }  // namespace clumpkit::dem

@@ -197,9 +197,10 @@ void World::Impl::placeMembers(int c, const Rotor& q) {
 
 void World::Impl::kickDriftPlace() {
   const double half = 0.5 * dt;
-  parallelFor(numClumps(), threads, [&](int c) {
+  clumps_past_skin = parallelCount(numClumps(), threads, [&](int c) {
     kickClump(c, half);
     placeMembers(c, driftClump(c));
+    return movedPastSkin(c);
   });
   moveWalls();
 }
@@ -208,31 +209,40 @@ void World::Impl::updateSpheres() {
   parallelFor(numClumps(), threads, [&](int c) { placeMembers(c); });
 }
 
+bool World::Impl::movedPastSkin(int c) const {
+  const double bound =
+      (pos[c] - ref_pos[c]).norm() + ref_angle[c] * shapes[static_cast<size_t>(clump_shape[c])].max_offset;
+  return !(bound <= 0.5 * skin);  // also catches NaN
+}
+
 bool World::Impl::needsRebuild() const {
   if (dirty) return true;
-  const double limit = 0.5 * skin;
-  const int n = numClumps();
-  for (int c = 0; c < n; ++c) {
-    const double bound =
-        (pos[c] - ref_pos[c]).norm() + ref_angle[c] * shapes[static_cast<size_t>(clump_shape[c])].max_offset;
-    if (!(bound <= limit)) return true;  // also catches NaN
+  if (clumps_past_skin > 0) return true;
+  if (clumps_past_skin < 0) {
+    const int n = numClumps();
+    for (int c = 0; c < n; ++c)
+      if (movedPastSkin(c)) return true;
   }
+  const double limit = 0.5 * skin;
   const Vec3 margin = Vec3::Constant(max_radius + skin);
   for (int w = 0; w < static_cast<int>(walls.size()); ++w)
     if (!(wallMoveBound(w, box_lo - margin, box_hi + margin) <= limit)) return true;
   return false;
 }
 
+bool World::Impl::finiteState(int c) const {
+  return std::isfinite(pos[c].sum() + vel[c].sum() + ang_mom[c].sum() + orient[c].coeffs().sum());
+}
+
 void World::Impl::checkFinite(StepStats& stats) const {
   const int n = numClumps();
+  if (nonfinite_clumps == 0) return;
   int bad = n;
-  for (int c = 0; c < n; ++c) {
-    const double sum = pos[c].sum() + vel[c].sum() + ang_mom[c].sum() + orient[c].coeffs().sum();
-    if (!std::isfinite(sum)) {
+  for (int c = 0; c < n; ++c)
+    if (!finiteState(c)) {
       bad = c;
       break;
     }
-  }
   if (bad < n) {
     stats.non_finite = true;
     stats.bad_clump = bad;

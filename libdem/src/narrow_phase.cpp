@@ -185,10 +185,13 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
   PairForce* __restrict rec = m.pair_force.data();
   const int nmat = static_cast<int>(m.materials.size());
 
-  // Ends the stone contact of pair p if it was active.
+  // Ends the stone contact of pair p if it was active. A pair out of force holds a zero record, so the
+  // force sums add every pair without a branch.
   auto release = [&](int p, int i, int j) {
     if (!active[p]) return;
     active[p] = 0;
+    rec[p] = PairForce{Vec3::Zero(), Vec3::Zero()};
+    if constexpr (kRolling) m.pair_roll_torque[p].setZero();
     if constexpr (kFriction) {
       // A spring left at separation (linear law) releases its energy: count it as friction loss.
       const PairParams& pp = m.pair_params[m.clump_material[owner[i]] * nmat + m.clump_material[owner[j]]];
@@ -215,6 +218,7 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
               masticEnergy(pp, m.pair_mastic[p], pp.mastic_gap + rsum - std::sqrt(dist2));
           m.pair_mastic[p] = MasticState{};
           m.pair_live[p] = 0;
+          rec[p] = PairForce{Vec3::Zero(), Vec3::Zero()};
         }
         continue;
       }
@@ -278,6 +282,8 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
     if (!(overlap > 0.0)) {
       if (m.wpair_active[p]) {
         m.wpair_active[p] = 0;
+        m.wpair_force[p] = WallForce{Vec3::Zero(), Vec3::Zero(), 0.0};
+        if constexpr (kRolling) m.wpair_roll_torque[p].setZero();
         if constexpr (kFriction) {
           const PairParams& pp = m.pair_params[m.clump_material[owner[s]] * nmat + wall.def.material];
           tot.dissipated_friction += Law::releasedShear(pp, m.wpair_shear[p]);
@@ -394,27 +400,25 @@ void World::Impl::reduceClump(int c) {
     t += ext_torque[c];
   }
   const bool rolling = any_rolling;
-  const std::uint8_t* in_force = any_mastic ? pair_live.data() : pair_active.data();
+  // Pairs out of force hold zero records (contactBlock): summing them all avoids a mispredicted branch
+  // per pair, three of four pairs in a dense bed being out of contact.
   const int first = clump_first[c];
   const int last = first + shapes[static_cast<size_t>(clump_shape[c])].count;
   // Pairs the clump's spheres own, then those where it is the partner: a fixed order for any thread count.
   for (int p = owner_start[first]; p < owner_start[last]; ++p) {
-    if (!in_force[p]) continue;
     f += pair_force[p].force;
     t += pair_force[p].torque;
     if (rolling) t += pair_roll_torque[p];
   }
   for (int e = adj_start[c]; e < adj_start[c + 1]; ++e) {
-    const int p = adj[e];
-    if (!in_force[p]) continue;
+    const int p = adj[e].pair;
     const PairForce& rec = pair_force[p];
-    const Vec3 first_to_here = pos[c] - pos[sph_clump[pair_i[p]]];
+    const Vec3 first_to_here = pos[c] - pos[adj[e].first_clump];
     f -= rec.force;
     t += first_to_here.cross(rec.force) - rec.torque;
     if (rolling) t -= pair_roll_torque[p];
   }
   for (int p = wall_start[first]; p < wall_start[last]; ++p) {
-    if (!wpair_active[p]) continue;
     const WallForce& rec = wpair_force[p];
     f += rec.force;
     t += rec.torque;
@@ -444,12 +448,14 @@ void World::Impl::reduceForces(double kick_dt) {
   const int nc = numClumps();
   if (any_local_damping) clump_loss.assign(static_cast<size_t>(nc), 0.0);
   if (kick_dt > 0.0) {
-    parallelFor(nc, threads, [&](int c) {
+    nonfinite_clumps = parallelCount(nc, threads, [&](int c) {
       reduceClump(c);
       kickClump(c, kick_dt);
+      return !finiteState(c);
     });
   } else {
     parallelFor(nc, threads, [&](int c) { reduceClump(c); });
+    nonfinite_clumps = -1;
   }
   if (any_local_damping)
     for (int c = 0; c < nc; ++c) dissipated_damping += clump_loss[c];

@@ -86,6 +86,12 @@ struct PairForce {
   Vec3 torque;  ///< of force about the first clump's centre of mass, N m
 };
 
+/// A pair seen from its second sphere's clump.
+struct PartnerPair {
+  int pair;
+  int first_clump;
+};
+
 /// Sphere-wall force record; the overlap feeds the wall servo every step.
 struct WallForce {
   Vec3 force;   ///< on the sphere's clump, N
@@ -193,7 +199,10 @@ struct World::Impl {
   std::vector<std::uint8_t> pair_active;
   std::vector<PairForce> pair_force;
   std::vector<Vec3> pair_roll_torque;
-  std::vector<int> adj_start, adj;  ///< per clump: pairs where its sphere is the partner (pair_j)
+  /// Per clump, the pairs where its sphere is the partner (pair_j), with the clump of the pair's first
+  /// sphere: the force sums then reach the other clump's centre without two dependent loads.
+  std::vector<int> adj_start;
+  std::vector<PartnerPair> adj;
   // mastic only (any_mastic): bond state, and pairs in force (touching or bonded) for the force sums
   std::vector<MasticState> pair_mastic;
   std::vector<std::uint8_t> pair_live;
@@ -247,8 +256,14 @@ struct World::Impl {
   void placeMembers(int c, const Rotor& orientation);
   void kickDriftPlace();  ///< first half kick, drift, member-sphere refresh; then the walls move
   void updateSpheres();
+  bool movedPastSkin(int c) const;  ///< clump c may have moved a sphere by half the skin since the rebuild
   bool needsRebuild() const;
+  bool finiteState(int c) const;
   void checkFinite(StepStats& stats) const;
+  // Counts made inside the parallel per-clump passes, so the serial checks of a step need no loop of their
+  // own (a serial loop over the clumps caps what a second thread gains).
+  int clumps_past_skin = -1;  ///< by the last kickDriftPlace; -1 = not counted
+  int nonfinite_clumps = -1;  ///< by the last reduceForces with a kick; -1 = not counted
 
   // broad phase (broad_phase.cpp)
   void rebuildNeighbours();
@@ -310,6 +325,19 @@ inline void parallelFor(int n, int threads, F&& f) {
   }
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int i = 0; i < n; ++i) f(i);
+}
+
+/// parallelFor for an f that returns a bool; returns how many indices gave true.
+template <class F>
+inline int parallelCount(int n, int threads, F&& f) {
+  int count = 0;
+  if (threads <= 1 || n < 64) {
+    for (int i = 0; i < n; ++i) count += f(i) ? 1 : 0;
+    return count;
+  }
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : count)
+  for (int i = 0; i < n; ++i) count += f(i) ? 1 : 0;
+  return count;
 }
 
 /// Volume, centroid and inertia (per unit density, about the centroid) of a union of spheres, overlaps

@@ -47,11 +47,21 @@ inline json mediumMixture() {
   return m;
 }
 
-/// How far the platen may rise from one gyration to the next in a small specimen, mm: 1 % of its smallest
-/// stone (4.75 mm). Once the first gyration has packed a specimen only a few stones tall, a stone rolling
-/// over its neighbour can lift the servo platen a little: up to 0.023 mm was seen in mediumMixture(),
-/// depending on the round-off history. The height still has to fall overall (checked apart).
-constexpr double kSmallMixtureHeightRiseMm = 0.01 * 4.75;
+/// Checks that a gyratory height record (gyration 0 first) falls as a laboratory curve does, to within the
+/// noise of a specimen of a few hundred stones. Under the servo platen such a specimen breathes: a stone
+/// rolling over its neighbour lifts the platen for a gyration or two. Over five seeds of mediumMixture() the
+/// largest rise from one gyration to the next was 0.106 mm (seed 6), about 2 % of the smallest stone. So:
+/// no rise above 3 % of the smallest stone (4.75 mm) in one gyration, a fall over every three gyrations,
+/// and a lower height at the end than at gyration 0.
+inline void expectHeightFalls(const std::vector<double>& heights) {
+  const double max_rise_mm = 0.03 * 4.75;
+  for (size_t i = 1; i < heights.size(); ++i) {
+    EXPECT_LE(heights[i], heights[i - 1] + max_rise_mm) << "gyration " << i;
+    if (i >= 4) EXPECT_LT(heights[i], heights[i - 3]) << "gyrations " << i - 3 << " to " << i;
+  }
+  ASSERT_FALSE(heights.empty());
+  EXPECT_LT(heights.back(), heights.front());
+}
 
 inline std::string writeMixture(const std::filesystem::path& dir, const json& mixture) {
   const auto path = dir / "mixture.json";

@@ -15,7 +15,6 @@
 namespace {
 
 using clumpkit::test::BadCase;
-using clumpkit::test::kSmallMixtureHeightRiseMm;
 using clumpkit::test::mediumMixture;
 using clumpkit::test::readCsv;
 using clumpkit::test::runClumpkit;
@@ -74,19 +73,17 @@ TEST(Compact, SmallGyratoryRunIsConsistent) {
   const double stone = summary["stone_volume_mm3"].get<double>();
   const double mastic = summary["mastic_volume_mm3"].get<double>();
   const double area = M_PI * 0.25 * diameter_mm * diameter_mm;
+  std::vector<double> heights;
   for (size_t i = 0; i < rows.size(); ++i) {
     const double height = rows[i][2];
-    // Height never grows once the pressure is on (beyond a sphere rolling over a neighbour).
-    if (i > 0) {
-      EXPECT_LE(height, rows[i - 1][2] + kSmallMixtureHeightRiseMm) << "gyration " << i;
-    }
+    heights.push_back(height);
     // Air voids, solid fraction and %Gmm follow from the height and the volumes.
     EXPECT_NEAR(rows[i][5], 1.0 - (stone + mastic) / (area * height), 1e-6);
     EXPECT_NEAR(rows[i][3], stone / (area * height), 1e-6);
     EXPECT_NEAR(rows[i][4], 100.0 * (1.0 - rows[i][5]), 1e-6);
     EXPECT_GT(rows[i][6], 0.0);  // stones touch
   }
-  EXPECT_LT(rows.back()[2], rows.front()[2]);
+  clumpkit::test::expectHeightFalls(heights);
   EXPECT_NEAR(summary["final_height_mm"].get<double>(), rows.back()[2], 1e-9);
   // The final spheres lie inside the mould, above the bottom platen and below the top one.
   std::string sphere_header;

@@ -14,7 +14,6 @@
 namespace {
 
 using clumpkit::test::BadCase;
-using clumpkit::test::kSmallMixtureHeightRiseMm;
 using clumpkit::test::runClumpkit;
 using clumpkit::test::scratchDir;
 using clumpkit::test::smallMixture;
@@ -75,11 +74,8 @@ TEST(CompactMastic, SmallBurgersRunFinishesAndCompacts) {
   ASSERT_EQ(heights.size(), 7u);
   for (size_t i = 0; i < heights.size(); ++i) {
     EXPECT_TRUE(std::isfinite(heights[i]) && heights[i] > 0.0) << "gyration " << i;
-    if (i > 0) {
-      EXPECT_LE(heights[i], heights[i - 1] + kSmallMixtureHeightRiseMm) << "gyration " << i;
-    }
   }
-  EXPECT_LT(heights.back(), heights.front());
+  clumpkit::test::expectHeightFalls(heights);
   EXPECT_NEAR(summary["final_height_mm"].get<double>(), heights.back(), 1e-9);
 }
 
