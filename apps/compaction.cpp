@@ -975,8 +975,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     // voids cannot hold them reports negative air voids: the real specimen would be taller.
     const std::string warning =
         "the mastic (fines below the cut-off and binder) needs more room than the voids of the modelled "
-        "stone "
-        "skeleton, so the air voids come out negative; lower cutoff_mm or model the fines' volume";
+        "stone skeleton, so the air voids come out negative; lower cutoff_mm or model the fines' volume";
     std::fprintf(stderr, "compact: warning: %s\n", warning.c_str());
     summary["warnings"].push_back(warning);
   }

@@ -117,7 +117,7 @@ std::vector<ContactInfo> World::contacts() const {
     c.a = m.sph_clump[s];
     c.b = -1 - m.wpair_w[p];
     c.sphere_a = s;
-    c.overlap = 2.0 * m.wpair_force[p].half_overlap;
+    c.overlap = std::max(0.0, m.sph_rad[s] - gap);
     c.point = m.sph_pos[s] + (m.sph_rad[s] - 0.5 * c.overlap) * u;
     c.force = m.wpair_force[p].force;
     out.push_back(c);

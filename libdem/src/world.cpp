@@ -601,9 +601,9 @@ std::size_t World::memoryBytes() const {
   for (const auto& v : m.thread_pairs) total += bytes(v);
   for (const auto& v : m.thread_wpairs) total += bytes(v);
   total += bytes(m.thread_pairs) + bytes(m.thread_wpairs) + bytes(m.adj_cursor) + bytes(m.clump_loss);
-  // Carried contacts: empty between rebuilds except right after a restore.
+  // Carried contacts: scratch of a rebuild, freed at its end (counted in case that ever changes).
   total += bytes(m.old_i) + bytes(m.old_j) + bytes(m.old_shear) + bytes(m.old_roll) + bytes(m.old_ws) +
-           bytes(m.old_ww) + bytes(m.old_wshear) + bytes(m.old_wroll) + bytes(m.old_bstate);
+           bytes(m.old_ww) + bytes(m.old_wshear) + bytes(m.old_wroll);
   return total;
 }
 

@@ -50,14 +50,15 @@ inline json mediumMixture() {
 /// Checks that a gyratory height record (gyration 0 first) falls as a laboratory curve does, to within the
 /// noise of a specimen of a few hundred stones. Under the servo platen such a specimen breathes: a stone
 /// rolling over its neighbour lifts the platen for a gyration or two. Over five seeds of mediumMixture() the
-/// largest rise from one gyration to the next was 0.106 mm (seed 6), about 2 % of the smallest stone. So:
+/// largest rise from one gyration to the next was 0.106 mm (seed 6), about 2 % of the smallest stone; with
+/// the Burger's mastic of test_compact_mastic.cpp, four seeds fell at every gyration. So:
 /// no rise above 3 % of the smallest stone (4.75 mm) in one gyration, a fall over every three gyrations,
 /// and a lower height at the end than at gyration 0.
 inline void expectHeightFalls(const std::vector<double>& heights) {
   const double max_rise_mm = 0.03 * 4.75;
   for (size_t i = 1; i < heights.size(); ++i) {
     EXPECT_LE(heights[i], heights[i - 1] + max_rise_mm) << "gyration " << i;
-    if (i >= 4) EXPECT_LT(heights[i], heights[i - 3]) << "gyrations " << i - 3 << " to " << i;
+    if (i >= 3) EXPECT_LT(heights[i], heights[i - 3]) << "gyrations " << i - 3 << " to " << i;
   }
   ASSERT_FALSE(heights.empty());
   EXPECT_LT(heights.back(), heights.front());

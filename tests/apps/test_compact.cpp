@@ -45,7 +45,7 @@ TEST(Compact, BadMixturesExitTwoAndNameTheField) {
   clumpkit::test::expectMixturesRefused("compact_bad", smallMixture(), cases);
 }
 
-TEST(Compact, SmallGyratoryRunIsConsistent) {
+TEST(Compact, GyratoryRunIsConsistent) {
   const auto dir = scratchDir("compact_small");
   const json mixture = mediumMixture();
   const double diameter_mm = mixture["mould"]["diameter_mm"].get<double>();
