@@ -30,7 +30,8 @@ void setupCompact(CLI::App& sub) {
       ->capture_default_str();
   sub.add_option("--resume", args->resume,
                  "Continue a gyratory compaction from OUTDIR/checkpoint.bin of an earlier run of the same "
-                 "mixture\n(the gyration counts may grow)");
+                 "mixture\n(the gyration counts may grow), or start any procedure from the settled specimen "
+                 "OUTDIR/settled.bin");
   sub.callback([args] {
     if (!std::filesystem::exists(args->mixture)) throw InputError(args->mixture + ": no such mixture file");
     const MixtureConfig config = loadMixture(args->mixture);

@@ -479,10 +479,12 @@ void volumetricsAt(const SpecimenVolumes& v, double mould_diameter_mm, double he
   if (air_voids) *air_voids = 1.0 - filled;
 }
 
-/// A gyratory compaction's checkpoint: where the run was and what it had measured, then the world's
-/// own bit-for-bit checkpoint. Written after the load ramp and after every gyration.
+/// A compaction checkpoint: where the run was and what it had measured, then the world's own bit-for-bit
+/// checkpoint. A gyratory run writes checkpoint.bin after the load ramp and after every gyration; every
+/// run writes settled.bin once the specimen has settled, which may start any procedure.
 struct CompactionCheckpoint {
-  std::string fingerprint;  ///< MixtureConfig::fingerprint of the run that wrote it
+  bool settled_only = false;  ///< settled.bin: the settled specimen, before any procedure
+  std::string fingerprint;    ///< MixtureConfig::fingerprint (settled.bin: specimen_fingerprint)
   int gyrations_done = 0;
   double gyration_start = 0.0;  ///< simulated time at which the gyrations began, s
   std::int64_t settled_at = 0;
@@ -492,8 +494,11 @@ struct CompactionCheckpoint {
 
 // Version 2: clumps numbered bottom to top, a default gyration period of 0.02 s, and libdem's contact and
 // drift arithmetic of 2026-12-17; a version-1 checkpoint would not continue bit for bit under any of them.
-constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 2";
+// Version 3: the settled-specimen checkpoint, the mixed poured column and libdem's pair torques of the same
+// day's second session.
+constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 3";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
+constexpr const char* kSettledCheckpointFile = "settled.bin";
 constexpr double kPlatenMaxSpeed = 0.2;  ///< m/s: the servo platen's speed cap
 
 /// A row's measured values in compaction.csv order (after the gyration number).
@@ -522,6 +527,7 @@ double exactNumber(const nlohmann::json& j) {
 
 void writeCompactionCheckpoint(const fs::path& path, const CompactionCheckpoint& c, const dem::World& world) {
   nlohmann::json j;
+  j["stage"] = c.settled_only ? "settled" : "gyratory";
   j["fingerprint"] = c.fingerprint;
   j["gyrations_done"] = c.gyrations_done;
   j["gyration_start"] = exactNumber(c.gyration_start);
@@ -541,6 +547,16 @@ void writeCompactionCheckpoint(const fs::path& path, const CompactionCheckpoint&
   clump::writeFileAtomically(path.string(), out.str());
 }
 
+/// Whether a checkpoint file holds a settled specimen (settled.bin) rather than a gyratory run; a file
+/// that cannot be read says no here and gets its error from readCompactionCheckpoint.
+bool checkpointIsSettled(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string magic, header;
+  if (!std::getline(in, magic) || magic != kCompactCheckpointMagic || !std::getline(in, header)) return false;
+  const nlohmann::json j = nlohmann::json::parse(header, nullptr, false);
+  return j.is_object() && j.contains("stage") && j["stage"] == "settled";
+}
+
 /// Reads a checkpoint into `c` and `world` (built from the same mixture); throws InputError naming the
 /// file when it is missing, damaged, from another mixture or from another checkpoint format version.
 void readCompactionCheckpoint(const std::string& path, const MixtureConfig& config, CompactionCheckpoint* c,
@@ -557,6 +573,10 @@ void readCompactionCheckpoint(const std::string& path, const MixtureConfig& conf
   if (magic != kCompactCheckpointMagic) throw InputError(path + ": --resume: not a compaction checkpoint");
   try {
     const nlohmann::json j = nlohmann::json::parse(header);
+    const std::string stage = j.at("stage").get<std::string>();
+    if (stage != "settled" && stage != "gyratory")
+      throw std::invalid_argument("unknown stage '" + stage + "'");
+    c->settled_only = stage == "settled";
     c->fingerprint = j.at("fingerprint").get<std::string>();
     c->gyrations_done = j.at("gyrations_done").get<int>();
     c->gyration_start = exactNumber(j.at("gyration_start"));
@@ -572,11 +592,18 @@ void readCompactionCheckpoint(const std::string& path, const MixtureConfig& conf
   } catch (const std::exception& e) {  // JSON errors and bad numbers
     throw InputError(path + ": --resume: damaged checkpoint header: " + e.what());
   }
-  if (c->fingerprint != config.fingerprint)
+  if (!c->settled_only && config.procedure.type != ProcedureType::Gyratory)
+    throw InputError(config.file + ": /procedure/type: " + path +
+                     " continues a gyratory compaction; start other procedures from settled.bin");
+  if (c->settled_only && c->fingerprint != config.specimen_fingerprint)
+    throw InputError(path +
+                     ": --resume: the settled specimen was made from another mixture (only the procedure and "
+                     "the outputs may change between the runs)");
+  if (!c->settled_only && c->fingerprint != config.fingerprint)
     throw InputError(path +
                      ": --resume: the checkpoint was written for another mixture (only the gyration "
                      "counts and the outputs may change between the runs)");
-  if (c->gyrations_done > config.procedure.gyrations)
+  if (!c->settled_only && c->gyrations_done > config.procedure.gyrations)
     throw InputError(config.file + ": /procedure/gyrations: the checkpoint has already done " +
                      std::to_string(c->gyrations_done) + " gyrations");
   try {
@@ -723,22 +750,26 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   frames.trajectory = false;
   frames.vtu = config.vtu;
   // --resume: the world is rebuilt from the mixture exactly as before (same seed), then takes the
-  // checkpoint's state. Wall motion kinds are part of the scene, not of the checkpoint: set the servo first.
-  const bool resuming = !options.resume.empty();
-  if (resuming && config.procedure.type != ProcedureType::Gyratory)
-    throw InputError(config.file + ": /procedure/type: --resume continues gyratory compactions only");
+  // checkpoint's state. Wall motion kinds are part of the scene, not of the checkpoint: a gyratory
+  // checkpoint needs the servo set first; a settled specimen still has the fixed platen of the settling.
   auto servoPlaten = [&] {
     dem::WallState& p = world.wall(platen_id);
     p.def.motion = dem::WallMotion::Servo;
     p.def.servo_max_speed = kPlatenMaxSpeed;
   };
   CompactionCheckpoint resumed;
-  if (resuming) {
-    servoPlaten();
+  bool from_settled = false;  // settled.bin: skip the settling, then go on as a fresh run
+  if (!options.resume.empty()) {
+    from_settled = checkpointIsSettled(options.resume);
+    if (!from_settled) servoPlaten();
     readCompactionCheckpoint(options.resume, config, &resumed, world);
-    std::fprintf(stderr, "compact: resumed from %s after %d gyrations\n", options.resume.c_str(),
-                 resumed.gyrations_done);
+    if (from_settled)
+      std::fprintf(stderr, "compact: settled specimen from %s\n", options.resume.c_str());
+    else
+      std::fprintf(stderr, "compact: resumed from %s after %d gyrations\n", options.resume.c_str(),
+                   resumed.gyrations_done);
   }
+  const bool resuming = !options.resume.empty() && !from_settled;  // within a gyratory compaction
   std::unique_ptr<dem::OutputWriter> writer;
   if (config.vtu) {
     writer = std::make_unique<dem::OutputWriter>((out / "frames").string(), frames,
@@ -753,8 +784,9 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const auto settle_steps = static_cast<std::int64_t>(std::ceil(config.settle_max_s / dt));
   Progress settle("settle", settle_steps, "steps");
   const std::int64_t check_every = std::max<std::int64_t>(1, static_cast<std::int64_t>(0.002 / dt));
-  std::int64_t settled_at = resuming ? resumed.settled_at : settle_steps;
-  for (std::int64_t step = 1; !resuming && step <= settle_steps; ++step) {
+  const bool settled = resuming || from_settled;
+  std::int64_t settled_at = settled ? resumed.settled_at : settle_steps;
+  for (std::int64_t step = 1; !settled && step <= settle_steps; ++step) {
     failIfBad(world.step(), "settle");
     if (step % check_every == 0) {
       const double ke = kineticEnergy(world) / static_cast<double>(stones.size());
@@ -768,15 +800,24 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     }
   }
   settle.finish();
-  if (writer && !resuming) writer->write(world);
+  if (writer && !settled) writer->write(world);
   // The core excludes two of the largest stone sizes (diameters, for spheres) next to every boundary.
   double largest_size_m = 0.0;
   for (const auto& spec : specs) largest_size_m = std::max(largest_size_m, spec.size_mm * kMm);
   const double core_band = 2.0 * largest_size_m;
-  const double settled_top = resuming ? resumed.settled_top : topOfParticles(world);
+  const double settled_top = settled ? resumed.settled_top : topOfParticles(world);
   const Core settled_core = coreOf(mould_radius, 0.0, settled_top, core_band);
   const double settled_core_fraction =
-      resuming ? resumed.settled_core_fraction : coreSolidFraction(world, settled_core);
+      settled ? resumed.settled_core_fraction : coreSolidFraction(world, settled_core);
+  if (!settled) {
+    CompactionCheckpoint specimen;
+    specimen.settled_only = true;
+    specimen.fingerprint = config.specimen_fingerprint;
+    specimen.settled_at = settled_at;
+    specimen.settled_top = settled_top;
+    specimen.settled_core_fraction = settled_core_fraction;
+    writeCompactionCheckpoint(out / kSettledCheckpointFile, specimen, world);
+  }
   const auto compaction_start = std::chrono::steady_clock::now();
   const std::clock_t compaction_cpu = std::clock();
   const dem::StageTimes settle_stages = world.stageTimes();
@@ -1051,6 +1092,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   summary["seed"] = config.seed;
   if (resuming)
     summary["resumed"] = {{"checkpoint", options.resume}, {"after_gyrations", resumed.gyrations_done}};
+  if (from_settled) summary["resumed"] = {{"checkpoint", options.resume}, {"settled_specimen", true}};
   clump::writeFileAtomically((out / "summary.json").string(), summary.dump(2) + "\n");
   return rows;
 }

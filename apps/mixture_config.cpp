@@ -169,13 +169,19 @@ MixtureConfig parseMixture(const std::string& json_text, const std::string& file
     };
     asDoubles(kept);
     kept.erase("output");
+    auto hash = [](const nlohmann::json& j) {
+      std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the canonical dump (keys sorted)
+      for (const unsigned char ch : j.dump()) h = (h ^ ch) * 1099511628211ull;
+      char hex[17];
+      std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+      return std::string(hex);
+    };
+    nlohmann::json specimen = kept;
+    specimen.erase("procedure");
+    c.specimen_fingerprint = hash(specimen);
     if (kept.contains("procedure") && kept["procedure"].is_object())
       for (const char* key : {"gyrations", "n_ini", "n_des", "n_max"}) kept["procedure"].erase(key);
-    std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the canonical dump (keys sorted)
-    for (const unsigned char ch : kept.dump()) h = (h ^ ch) * 1099511628211ull;
-    char hex[17];
-    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
-    c.fingerprint = hex;
+    c.fingerprint = hash(kept);
   }
 
   const JsonReader g = r.object("gradation");

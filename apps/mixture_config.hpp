@@ -53,6 +53,9 @@ struct MixtureConfig {
   /// Hash of everything that shapes the specimen and its dynamics: the file without the gyration counts
   /// and outputs, which a resumed compaction may change (more gyrations, other frames).
   std::string fingerprint;
+  /// The same without the procedure: what a settled specimen depends on (its checkpoint, settled.bin, may
+  /// start any procedure).
+  std::string specimen_fingerprint;
   Gradation gradation;
   std::string shapes;  ///< folder of meshes / clumpkit-clump files, or "spheres"
   double cutoff_mm = 2.36;

@@ -154,4 +154,47 @@ TEST(Compact, ResumedGyrationsContinueBitForBit) {
   EXPECT_NE(missing.output.find("nothing.bin"), std::string::npos) << missing.output;
 }
 
+// Every run keeps its settled specimen (settled.bin), and --resume settled.bin starts any procedure from
+// it: a gyratory run from the specimen a static run settled gives the same compaction.csv, bit for bit,
+// as a gyratory run from scratch (on another thread count). Another stone, or a gyratory checkpoint for
+// a static run, is refused.
+TEST(Compact, SettledSpecimenStartsAnyProcedure) {
+  const auto dir = scratchDir("compact_settled");
+  const json gyratory = smallMixture();
+  json pressed = gyratory;
+  pressed["procedure"] = {{"type", "static"}, {"pressure_kpa", 600}, {"ramp_s", 0.01}, {"hold_s", 0.01}};
+  for (const char* sub : {"static", "fresh", "from_settled", "refused"})
+    std::filesystem::create_directories(dir / sub);
+  const auto pressed_run = runClumpkit("compact " + writeMixture(dir / "static", pressed) + " -o " +
+                                       (dir / "static" / "out").string());
+  ASSERT_EQ(pressed_run.exit_code, 0) << pressed_run.output;
+  const std::string settled = (dir / "static" / "out" / "settled.bin").string();
+  ASSERT_TRUE(std::filesystem::exists(settled));
+  const auto fresh = runClumpkit("compact " + writeMixture(dir / "fresh", gyratory) + " -o " +
+                                 (dir / "fresh" / "out").string() + " --threads 1");
+  ASSERT_EQ(fresh.exit_code, 0) << fresh.output;
+  const auto from_settled =
+      runClumpkit("compact " + writeMixture(dir / "from_settled", gyratory) + " -o " +
+                  (dir / "from_settled" / "out").string() + " --threads 2 --resume " + settled);
+  ASSERT_EQ(from_settled.exit_code, 0) << from_settled.output;
+  EXPECT_NE(from_settled.output.find("settled specimen from"), std::string::npos) << from_settled.output;
+  EXPECT_EQ(clumpkit::test::readFile(dir / "from_settled" / "out" / "compaction.csv"),
+            clumpkit::test::readFile(dir / "fresh" / "out" / "compaction.csv"));
+  const json summary = json::parse(clumpkit::test::readFile(dir / "from_settled" / "out" / "summary.json"));
+  EXPECT_TRUE(summary["resumed"]["settled_specimen"].get<bool>());
+
+  json slippery = gyratory;
+  slippery["stone"]["friction"] = 0.4;
+  const auto other_stone = runClumpkit("compact " + writeMixture(dir / "refused", slippery) + " -o " +
+                                       (dir / "refused" / "out").string() + " --resume " + settled);
+  EXPECT_EQ(other_stone.exit_code, 2) << other_stone.output;
+  EXPECT_NE(other_stone.output.find("another mixture"), std::string::npos) << other_stone.output;
+  const auto wrong_stage = runClumpkit("compact " + writeMixture(dir / "refused", pressed) + " -o " +
+                                       (dir / "refused" / "out").string() + " --resume " +
+                                       (dir / "fresh" / "out" / "checkpoint.bin").string());
+  EXPECT_EQ(wrong_stage.exit_code, 2) << wrong_stage.output;
+  EXPECT_NE(wrong_stage.output.find("/procedure/type"), std::string::npos) << wrong_stage.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "refused" / "out" / "summary.json"));
+}
+
 }  // namespace
