@@ -58,7 +58,9 @@ inline void expectHeightFalls(const std::vector<double>& heights) {
   const double max_rise_mm = 0.03 * 4.75;
   for (size_t i = 1; i < heights.size(); ++i) {
     EXPECT_LE(heights[i], heights[i - 1] + max_rise_mm) << "gyration " << i;
-    if (i >= 3) EXPECT_LT(heights[i], heights[i - 3]) << "gyrations " << i - 3 << " to " << i;
+    if (i >= 3) {
+      EXPECT_LT(heights[i], heights[i - 3]) << "gyrations " << i - 3 << " to " << i;
+    }
   }
   ASSERT_FALSE(heights.empty());
   EXPECT_LT(heights.back(), heights.front());
