@@ -220,8 +220,9 @@ void World::Impl::rebuildNeighbours() {
   // Carry the history of contacts that were active.
   assignTight(pair_active, static_cast<size_t>(np), 0);
   assignTight(wpair_active, static_cast<size_t>(nwp), 0);
-  resizeTight(pair_force, static_cast<size_t>(np));
-  resizeTight(wpair_force, static_cast<size_t>(nwp));
+  // No pair holds a force until it is evaluated; the force sums rely on zero records (reduceClump).
+  assignTight(pair_force, static_cast<size_t>(np), PairForce{Vec3::Zero(), Vec3::Zero()});
+  assignTight(wpair_force, static_cast<size_t>(nwp), WallForce{Vec3::Zero(), Vec3::Zero(), 0.0});
   resizeTight(wpair_wall_vel, static_cast<size_t>(nwp));
   if (any_friction) {
     assignTight(pair_shear, static_cast<size_t>(np), Vec3::Zero());
@@ -230,8 +231,8 @@ void World::Impl::rebuildNeighbours() {
   if (any_rolling) {
     assignTight(pair_roll, static_cast<size_t>(np), Vec3::Zero());
     assignTight(wpair_roll, static_cast<size_t>(nwp), Vec3::Zero());
-    resizeTight(pair_roll_torque, static_cast<size_t>(np));
-    resizeTight(wpair_roll_torque, static_cast<size_t>(nwp));
+    assignTight(pair_roll_torque, static_cast<size_t>(np), Vec3::Zero());
+    assignTight(wpair_roll_torque, static_cast<size_t>(nwp), Vec3::Zero());
   }
   if (any_mastic) {
     assignTight(pair_mastic, static_cast<size_t>(np), MasticState{});
@@ -281,13 +282,6 @@ void World::Impl::rebuildNeighbours() {
   for (auto* v : {&old_i, &old_j, &old_ws, &old_ww, &old_bi, &old_bj}) freeMemory(*v);
   for (auto* v : {&old_shear, &old_roll, &old_wshear, &old_wroll}) freeMemory(*v);
   freeMemory(old_bstate);
-  // No pair holds a force until it is evaluated; the force sums rely on zero records (reduceClump).
-  std::fill(pair_force.begin(), pair_force.end(), PairForce{Vec3::Zero(), Vec3::Zero()});
-  std::fill(wpair_force.begin(), wpair_force.end(), WallForce{Vec3::Zero(), Vec3::Zero(), 0.0});
-  if (any_rolling) {
-    std::fill(pair_roll_torque.begin(), pair_roll_torque.end(), Vec3::Zero());
-    std::fill(wpair_roll_torque.begin(), wpair_roll_torque.end(), Vec3::Zero());
-  }
 
   // Per clump, the pairs where one of its spheres is the partner, in pair order: with the pairs its spheres
   // own (contiguous), the fixed order of the force sums.
