@@ -685,6 +685,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   // more pairs but rebuilds about 2.5 times less often (same results: the skin only changes the work).
   if (std::isfinite(smallest_radius)) wd.verlet_skin = 0.5 * smallest_radius;
   wd.threads = options.threads;
+  dem::bindThreads(options.threads);
   dem::World world(wd);
   dem::MaterialDef stone_def = config.stone;
   stone_def.mastic = config.mastic.def;  // the fines and binder bond the stones (none by default)

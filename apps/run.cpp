@@ -25,6 +25,7 @@ struct RunArgs {
 
 void runCommand(const RunArgs& args) {
   const dem::Scene scene = dem::loadScene(args.scene);  // dem::Error: exit 2
+  dem::bindThreads(args.threads > 0 ? args.threads : scene.world.threads);
   dem::RunOptions options;
   options.output_dir = args.output_dir;
   options.threads = args.threads;

@@ -9,33 +9,64 @@
 // Principal moments below 1e-7 I_max carry no angular momentum (their component is dropped at each kick).
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 #include "world_impl.hpp"
 
 namespace clumpkit::dem {
 namespace {
 
-/// cos(phi/2), sin(phi/2); a short series for the small angles of a time step, exact to round-off (the
-/// first omitted terms are below 2e-18 relative for |phi/2| < 0.03). Horner form with the coefficients
-/// as constants: a chain of divisions here was ~30% of a dense-bed step (5 calls per clump per step).
+// cos(x), sin(x) for the half angle x of a sub-rotation. The usual case (|omega| dt < 2e-4): two terms for
+// the sine, three for the cosine, first omitted below 1e-18 relative. The shorter chain matters because
+// the five rotations of a step depend on one another.
+inline void shortSeries(double x, double& c, double& s) {
+  const double x2 = x * x;
+  s = x + x * x2 * (-1.0 / 6.0);
+  c = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0));
+}
+// The same for |x| < 0.03: the first omitted terms are below 2e-18 relative.
+inline void longSeries(double x, double& c, double& s) {
+  constexpr double s3 = -1.0 / 6.0, s5 = 1.0 / 120.0, s7 = -1.0 / 5040.0;
+  constexpr double c2 = -0.5, c4 = 1.0 / 24.0, c6 = -1.0 / 720.0, c8 = 1.0 / 40320.0;
+  const double x2 = x * x;
+  s = x + x * x2 * (s3 + x2 * (s5 + x2 * s7));
+  c = 1.0 + x2 * (c2 + x2 * (c4 + x2 * (c6 + x2 * c8)));
+}
+
+/// cos(phi/2), sin(phi/2); series for the small angles of a time step, exact to round-off. Horner form
+/// with the coefficients as constants: a chain of divisions here was ~30% of a dense-bed step (5 calls per
+/// clump per step).
 inline void halfAngle(double phi, double& c, double& s) {
   const double x = 0.5 * phi;
   const double ax = std::abs(x);
   if (ax < 1e-4) {
-    // The usual case (|omega| dt < 2e-4): two terms for the sine, three for the cosine, first omitted below
-    // 1e-18 relative. The shorter chain matters because the five rotations of a step depend on one another.
-    const double x2 = x * x;
-    s = x + x * x2 * (-1.0 / 6.0);
-    c = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0));
+    shortSeries(x, c, s);
   } else if (ax < 0.03) {
-    constexpr double s3 = -1.0 / 6.0, s5 = 1.0 / 120.0, s7 = -1.0 / 5040.0;
-    constexpr double c2 = -0.5, c4 = 1.0 / 24.0, c6 = -1.0 / 720.0, c8 = 1.0 / 40320.0;
-    const double x2 = x * x;
-    s = x + x * x2 * (s3 + x2 * (s5 + x2 * s7));
-    c = 1.0 + x2 * (c2 + x2 * (c4 + x2 * (c6 + x2 * c8)));
+    longSeries(x, c, s);
   } else {
     s = std::sin(x);
     c = std::cos(x);
+  }
+}
+
+/// halfAngle for N clumps side by side. When every angle is in series range both series are formed and
+/// one is picked per lane, with no branch in the lane loop: the bits are those of halfAngle.
+template <int N>
+inline void halfAngles(const double (&phi)[N], double (&c)[N], double (&s)[N]) {
+  bool series = true;
+  for (int a = 0; a < N; ++a) series &= std::abs(0.5 * phi[a]) < 0.03;
+  if (N == 1 || !series) {
+    for (int a = 0; a < N; ++a) halfAngle(phi[a], c[a], s[a]);
+    return;
+  }
+  for (int a = 0; a < N; ++a) {
+    const double x = 0.5 * phi[a];
+    double cs, ss, cl, sl;
+    shortSeries(x, cs, ss);
+    longSeries(x, cl, sl);
+    const bool small = std::abs(x) < 1e-4;
+    c[a] = small ? cs : cl;
+    s[a] = small ? ss : sl;
   }
 }
 
@@ -71,45 +102,56 @@ struct Rotation {
   }
 };
 
-/// Rotates the body by phi about its principal axis k: q <- q (cos phi/2, sin phi/2 e_k), and the body
+/// N clumps' orientations and body-frame angular momenta, lane a of each array being clump a.
+template <int N>
+struct FreeRotors {
+  double q[4][N];  ///< w, x, y, z
+  double l[3][N];  ///< body components of the world angular momentum
+};
+
+/// Rotates each body by phi about its principal axis k: q <- q (cos phi/2, sin phi/2 e_k), and the body
 /// components l of the (fixed) world angular momentum rotate by -phi.
-template <int k>
-inline void rotateAboutBodyAxis(double phi, double q[4], double l[3]) {
-  double c, s;
-  halfAngle(phi, c, s);
+template <int k, int N>
+inline void rotateAboutBodyAxis(const double (&phi)[N], FreeRotors<N>& r) {
+  double c[N], s[N];
+  halfAngles<N>(phi, c, s);
   constexpr int i = (k + 1) % 3, j = (k + 2) % 3;
-  // q * (c, s e_k) written out: the general product's other terms are exact zeros, so this gives the same
-  // bits at half the multiplications.
-  const double qw = q[0], vk = q[1 + k], vi = q[1 + i], vj = q[1 + j];
-  q[0] = qw * c - vk * s;
-  q[1 + k] = qw * s + vk * c;
-  q[1 + i] = vi * c + vj * s;
-  q[1 + j] = vj * c - vi * s;
-  const double cp = c * c - s * s, sp = 2.0 * s * c;
-  const double li = l[i], lj = l[j];
-  l[i] = cp * li + sp * lj;
-  l[j] = -sp * li + cp * lj;
+  for (int a = 0; a < N; ++a) {
+    // q * (c, s e_k) written out: the general product's other terms are exact zeros, so this gives the
+    // same bits at half the multiplications.
+    const double qw = r.q[0][a], vk = r.q[1 + k][a], vi = r.q[1 + i][a], vj = r.q[1 + j][a];
+    r.q[0][a] = qw * c[a] - vk * s[a];
+    r.q[1 + k][a] = qw * s[a] + vk * c[a];
+    r.q[1 + i][a] = vi * c[a] + vj * s[a];
+    r.q[1 + j][a] = vj * c[a] - vi * s[a];
+    const double cp = c[a] * c[a] - s[a] * s[a], sp = 2.0 * s[a] * c[a];
+    const double li = r.l[i][a], lj = r.l[j][a];
+    r.l[i][a] = cp * li + sp * lj;
+    r.l[j][a] = -sp * li + cp * lj;
+  }
 }
 
-/// Free rotation over h by the splitting 3-2-1-2-3 for world angular momentum (lx, ly, lz) and inverse
-/// principal moments inv; returns the sum of the sub-step angles.
-inline double splitFreeRotation(Rotor& rotor, double lx, double ly, double lz, const Vec3& inv, double h) {
-  double q[4] = {rotor.w, rotor.x, rotor.y, rotor.z};
-  double l[3];  // body frame
-  Rotation(rotor).applyTransposed(lx, ly, lz, l);
-  const double i0 = inv.x(), i1 = inv.y(), i2 = inv.z();
-  const double p3 = 0.5 * h * l[2] * i2;
-  rotateAboutBodyAxis<2>(p3, q, l);
-  const double p2 = 0.5 * h * l[1] * i1;
-  rotateAboutBodyAxis<1>(p2, q, l);
-  const double p1 = h * l[0] * i0;
-  rotateAboutBodyAxis<0>(p1, q, l);
-  const double p2b = 0.5 * h * l[1] * i1;
-  rotateAboutBodyAxis<1>(p2b, q, l);
-  const double p3b = 0.5 * h * l[2] * i2;
-  rotateAboutBodyAxis<2>(p3b, q, l);
-  rotor = {q[0], q[1], q[2], q[3]};
-  return std::abs(p3) + std::abs(p2) + std::abs(p1) + std::abs(p2b) + std::abs(p3b);
+/// Free rotation over h by the splitting 3-2-1-2-3, for N clumps at once (inv: inverse principal moments
+/// per lane); adds the sum of each clump's sub-step angles to angle. The five sub-rotations of one clump
+/// form a chain of dependent multiplications; N independent chains side by side keep the core busy
+/// while each waits (the drift was latency-bound, ~18 % of a dense-bed step, one clump at a time).
+template <int N>
+inline void splitFreeRotation(FreeRotors<N>& r, const double (&inv)[3][N], double h, double (&angle)[N]) {
+  double p[N];
+  auto sub = [&](auto axis, double fraction) {
+    constexpr int k = decltype(axis)::value;
+    for (int a = 0; a < N; ++a) p[a] = fraction * h * r.l[k][a] * inv[k][a];
+    rotateAboutBodyAxis<k, N>(p, r);
+    for (int a = 0; a < N; ++a) angle[a] += std::abs(p[a]);
+  };
+  using X = std::integral_constant<int, 0>;
+  using Y = std::integral_constant<int, 1>;
+  using Z = std::integral_constant<int, 2>;
+  sub(Z{}, 0.5);
+  sub(Y{}, 0.5);
+  sub(X{}, 1.0);
+  sub(Y{}, 0.5);
+  sub(Z{}, 0.5);
 }
 
 /// Rotation of the rotor by the world angular velocity (wx, wy, wz) over dt (left multiplication); returns
@@ -143,36 +185,76 @@ void World::Impl::kickClump(int c, double h) {
   ang_mom[c] = l;
 }
 
+namespace {
+
+/// Normalises q, stores it as clump c's orientation and adds angle to its rotation bound.
+inline Rotor storeOrientation(World::Impl& m, int c, Rotor q, double angle) {
+  const double k = 1.0 / std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+  q = {k * q.w, k * q.x, k * q.y, k * q.z};
+  m.orient[static_cast<size_t>(c)] = Quat(q.w, q.x, q.y, q.z);
+  m.ref_angle[static_cast<size_t>(c)] += angle;
+  return q;
+}
+
+/// Drift of clumps c0 .. c0 + N - 1 by the splitting, side by side; out receives the orientations.
+template <int N>
+inline void driftSplit(World::Impl& m, int c0, Rotor* out) {
+  const double h = m.dt;
+  FreeRotors<N> r;
+  double inv[3][N];
+  double angle[N] = {};
+  for (int a = 0; a < N; ++a) {
+    const auto c = static_cast<size_t>(c0 + a);
+    const Rotor q = rotorOf(m.orient[c]);
+    r.q[0][a] = q.w;
+    r.q[1][a] = q.x;
+    r.q[2][a] = q.y;
+    r.q[3][a] = q.z;
+    double l[3];
+    Rotation(q).applyTransposed(m.ang_mom[c].x(), m.ang_mom[c].y(), m.ang_mom[c].z(), l);
+    for (int k = 0; k < 3; ++k) {
+      r.l[k][a] = l[k];
+      inv[k][a] = m.inv_moments[c](k);
+    }
+  }
+  splitFreeRotation<N>(r, inv, h, angle);
+  for (int a = 0; a < N; ++a) {
+    const int c = c0 + a;
+    m.pos[static_cast<size_t>(c)] += h * m.vel[static_cast<size_t>(c)];
+    out[a] = storeOrientation(m, c, {r.q[0][a], r.q[1][a], r.q[2][a], r.q[3][a]}, angle[a]);
+  }
+}
+
+}  // namespace
+
+bool World::Impl::splitsFreeRotation(int c) const {
+  const Vec3& inv = inv_moments[c];
+  return !isotropic[c] && inv.minCoeff() > 0.0 && ang_mom[c].squaredNorm() > 0.0;
+}
+
 Rotor World::Impl::driftClump(int c) {
   const double h = dt;
-  pos[c] += h * vel[c];
   Rotor q = rotorOf(orient[c]);
   const Vec3& inv = inv_moments[c];
   const double lx = ang_mom[c].x(), ly = ang_mom[c].y(), lz = ang_mom[c].z();
-  double angle = 0.0;
-  if (isotropic[c]) {
-    angle = rotateWorld(q, inv(0) * lx, inv(0) * ly, inv(0) * lz, h);
-  } else {
-    // A linear rotor (one zero moment, the other two equal) turns rigidly about L, which is normal to its
-    // axis: exact.
-    const int zeros = (inv(0) == 0.0) + (inv(1) == 0.0) + (inv(2) == 0.0);
+  // A linear rotor (one zero moment, the other two equal) turns rigidly about L, which is normal to its
+  // axis: exact. So does an isotropic body.
+  int axis = isotropic[c] ? 0 : -1;
+  if (axis < 0 && (inv(0) == 0.0) + (inv(1) == 0.0) + (inv(2) == 0.0) == 1) {
     const Vec3& mom = moments[c];
-    int a = -1, b = -1;
-    if (zeros == 1) {
-      for (int k = 0; k < 3; ++k)
-        if (inv(k) != 0.0) (a < 0 ? a : b) = k;
-    }
-    if (zeros == 1 && std::abs(mom(a) - mom(b)) <= 1e-12 * mom.maxCoeff()) {
-      angle = rotateWorld(q, inv(a) * lx, inv(a) * ly, inv(a) * lz, h);
-    } else if (lx * lx + ly * ly + lz * lz > 0.0) {
-      angle = splitFreeRotation(q, lx, ly, lz, inv, h);
-    }
+    int b = -1;
+    for (int k = 0; k < 3; ++k)
+      if (inv(k) != 0.0) (axis < 0 ? axis : b) = k;
+    if (!(std::abs(mom(axis) - mom(b)) <= 1e-12 * mom.maxCoeff())) axis = -1;
   }
-  const double k = 1.0 / std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
-  q = {k * q.w, k * q.x, k * q.y, k * q.z};
-  orient[c] = Quat(q.w, q.x, q.y, q.z);
-  ref_angle[c] += angle;
-  return q;
+  if (axis < 0 && lx * lx + ly * ly + lz * lz > 0.0) {
+    driftSplit<1>(*this, c, &q);
+    return q;
+  }
+  pos[c] += h * vel[c];
+  double angle = 0.0;
+  if (axis >= 0) angle = rotateWorld(q, inv(axis) * lx, inv(axis) * ly, inv(axis) * lz, h);
+  return storeOrientation(*this, c, q, angle);
 }
 
 void World::Impl::placeMembers(int c) { placeMembers(c, rotorOf(orient[c])); }
@@ -197,10 +279,27 @@ void World::Impl::placeMembers(int c, const Rotor& q) {
 
 void World::Impl::kickDriftPlace() {
   const double half = 0.5 * dt;
-  clumps_past_skin = parallelCount(numClumps(), threads, [&](int c) {
-    kickClump(c, half);
-    placeMembers(c, driftClump(c));
-    return movedPastSkin(c);
+  const int n = numClumps();
+  constexpr int N = kDriftLanes;
+  clumps_past_skin = split.run(numUnits(), threads, [&](int u0, int u1) {
+    int past = 0;
+    for (int c0 = u0 * kClumpUnit; c0 < std::min(n, u1 * kClumpUnit); c0 += N) {
+      const int count = std::min(N, n - c0);
+      for (int a = 0; a < count; ++a) kickClump(c0 + a, half);
+      Rotor q[N];
+      bool lanes = count == N;
+      for (int a = 0; a < count && lanes; ++a) lanes = splitsFreeRotation(c0 + a);
+      if (lanes) {
+        driftSplit<N>(*this, c0, q);
+      } else {
+        for (int a = 0; a < count; ++a) q[a] = driftClump(c0 + a);
+      }
+      for (int a = 0; a < count; ++a) {
+        placeMembers(c0 + a, q[a]);
+        past += movedPastSkin(c0 + a) ? 1 : 0;
+      }
+    }
+    return past;
   });
   moveWalls();
 }

@@ -15,8 +15,6 @@
 namespace clumpkit::dem {
 namespace {
 
-constexpr int kBlock = 512;  // owner spheres per block of the pair loop
-
 struct Contact {
   Vec3 f;        ///< force on the first body
   Vec3 rolling;  ///< rolling torque on the first body
@@ -352,22 +350,17 @@ void World::Impl::computeContactForces(StepStats& stats) {
   const BlockFn kernel = any_hertz
                              ? pickFriction<HertzLaw>(any_friction, any_rolling, any_damping, any_mastic)
                              : pickFriction<LinearLaw>(any_friction, any_rolling, any_damping, any_mastic);
-  const int ns = numSpheres();
-  const int nblocks = (ns + kBlock - 1) / kBlock;
+  // One block of totals per clump unit, combined in block order below: the same bits for any split.
+  const int nblocks = numUnits();
   block_totals.assign(static_cast<size_t>(nblocks), BlockTotals{});
-  if (threads <= 1 || nblocks < 2) {
-    for (int b = 0; b < nblocks; ++b)
-      kernel(*this, b * kBlock, std::min(ns, (b + 1) * kBlock), block_totals[static_cast<size_t>(b)]);
-  } else {
-    // Each block sums into its own local totals: neighbouring entries of block_totals share cache lines,
-    // and updating them per contact from two threads would bounce those lines between the cores.
-#pragma omp parallel for num_threads(threads) schedule(static)
-    for (int b = 0; b < nblocks; ++b) {
+  split.run(nblocks, threads, [&](int b0, int b1) {
+    for (int b = b0; b < b1; ++b) {
       BlockTotals local;
-      kernel(*this, b * kBlock, std::min(ns, (b + 1) * kBlock), local);
+      kernel(*this, unitFirstSphere(b), unitFirstSphere(b + 1), local);
       block_totals[static_cast<size_t>(b)] = local;
     }
-  }
+    return 0;
+  });
   BlockTotals total;
   for (const auto& t : block_totals) {
     total.dissipated_damping += t.dissipated_damping;
@@ -448,10 +441,14 @@ void World::Impl::reduceForces(double kick_dt) {
   const int nc = numClumps();
   if (any_local_damping) clump_loss.assign(static_cast<size_t>(nc), 0.0);
   if (kick_dt > 0.0) {
-    nonfinite_clumps = parallelCount(nc, threads, [&](int c) {
-      reduceClump(c);
-      kickClump(c, kick_dt);
-      return !finiteState(c);
+    nonfinite_clumps = split.run(numUnits(), threads, [&](int u0, int u1) {
+      int bad = 0;
+      for (int c = u0 * kClumpUnit; c < std::min(nc, u1 * kClumpUnit); ++c) {
+        reduceClump(c);
+        kickClump(c, kick_dt);
+        bad += finiteState(c) ? 0 : 1;
+      }
+      return bad;
     });
   } else {
     parallelFor(nc, threads, [&](int c) { reduceClump(c); });

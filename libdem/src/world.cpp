@@ -5,8 +5,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <sstream>
+
+#ifdef __linux__
+#include <sched.h>
+#endif
 
 #include "contact_models.hpp"
 #include "world_impl.hpp"
@@ -275,6 +280,81 @@ WallId World::addWall(const WallDef& def) {
 
 // Mixes material pairs, picks the skin and the time step, and evaluates the forces at t = 0 so that the
 // first half kick uses them (velocity-Verlet form of the leapfrog).
+bool bindThreads(int threads) {
+#ifdef __linux__
+  if (std::getenv("OMP_PROC_BIND") || std::getenv("OMP_PLACES")) return false;
+  // The CPUs the process could use before the first binding; one thread gets all of them back.
+  static const cpu_set_t allowed = [] {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (sched_getaffinity(0, sizeof set, &set) != 0) CPU_ZERO(&set);
+    return set;
+  }();
+  if (threads <= 1) {
+    if (CPU_COUNT(&allowed) > 0) sched_setaffinity(0, sizeof allowed, &allowed);
+    return false;
+  }
+  if (CPU_COUNT(&allowed) < threads) return false;
+  std::vector<int> cpus;
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &allowed)) cpus.push_back(c);
+  int bound = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : bound)
+  {
+    if (omp_get_num_threads() == threads) {
+      cpu_set_t one;
+      CPU_ZERO(&one);
+      CPU_SET(cpus[static_cast<size_t>(omp_get_thread_num())], &one);
+      bound += sched_setaffinity(0, sizeof one, &one) == 0 ? 1 : 0;
+    }
+  }
+  return bound == threads;
+#else
+  (void)threads;
+  return false;
+#endif
+}
+
+void ThreadSplit::plan(int units, int threads) {
+  const auto nt = static_cast<size_t>(threads);
+  if (share_.size() != nt) share_.assign(nt, 1.0 / threads);
+  units_ = units;
+  bounds_.assign(nt + 1, 0);
+  busy_.assign(nt, 0.0);
+  double acc = 0.0;
+  for (size_t t = 0; t + 1 < nt; ++t) {
+    acc += share_[t];
+    bounds_[t + 1] = std::clamp(static_cast<int>(std::lround(acc * units)), bounds_[t], units);
+  }
+  bounds_[nt] = units;
+}
+
+void ThreadSplit::learn() {
+  // The new shares follow each thread's rate (units per second) since the last call, smoothed over about
+  // five steps so that one preempted range does not swing the split. A floor keeps every thread in work,
+  // so its rate stays measured.
+  const size_t nt = share_.size();
+  if (nt < 2 || units_ < 0) return;
+  double total_rate = 0.0;
+  bool measured = true;
+  for (size_t t = 0; t < nt; ++t) {
+    const int items = bounds_[t + 1] - bounds_[t];
+    measured = measured && items > 0 && busy_[t] > 0.0;
+    if (measured) total_rate += items / busy_[t];
+  }
+  if (measured) {
+    const double floor = 0.05 / static_cast<double>(nt);
+    double sum = 0.0;
+    for (size_t t = 0; t < nt; ++t) {
+      const double target = (bounds_[t + 1] - bounds_[t]) / busy_[t] / total_rate;
+      share_[t] = std::max(floor, 0.8 * share_[t] + 0.2 * target);
+      sum += share_[t];
+    }
+    for (double& x : share_) x /= sum;
+  }
+  plan(units_, static_cast<int>(nt));
+}
+
 void World::Impl::prepare() {
   const size_t nm = materials.size();
   pair_params.assign(nm * nm, PairParams{});
@@ -413,6 +493,7 @@ StepStats World::step() {
   const auto t3 = Clock::now();
   m.reduceForces(0.5 * m.dt);  // forces per clump, then the second kick (dt/2) in the same pass
   m.updateServos();
+  m.split.learn();
   ++m.step;
   m.time = static_cast<double>(m.step) * m.dt;
   m.checkFinite(stats);

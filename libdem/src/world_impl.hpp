@@ -11,6 +11,8 @@
 #include <cstdint>
 #include <vector>
 
+#include <omp.h>
+
 namespace clumpkit::dem {
 
 /// A shape stored once, in its principal frame (origin at the centre of mass, axes along the principal
@@ -144,6 +146,56 @@ struct Rotor {
   double w, x, y, z;
 };
 
+/// Splits a step's per-clump loops among the threads: thread t takes one contiguous range of clump units
+/// (kClumpUnit clumps each) in the drift, the contact loop (by owner sphere) and the force sums alike, so
+/// a clump's data stays in one core's cache through the step and only clumps that touch across the
+/// boundary cross between cores. The ranges are sized from how fast each thread got through its range in
+/// the earlier steps. The two cores of the CI machine's VM run at speeds that differ by up to a third and
+/// swap from minute to minute, and an equal split waits for the slower core at every stage. Each index
+/// writes only its own outputs, so the results do not depend on the split.
+class ThreadSplit {
+ public:
+  /// Runs f(u0, u1) for each thread's range of [0, units) and returns the sum of the results; adds each
+  /// thread's time to what learn() uses. Serial for one thread or fewer than four units.
+  template <class F>
+  int run(int units, int threads, F&& f);
+  /// Moves the split towards equal times for the time measured since the last call.
+  void learn();
+  /// Fraction of the units thread t gets (for tests and reports).
+  double share(int t) const {
+    return t < static_cast<int>(share_.size()) ? share_[static_cast<size_t>(t)] : 0.0;
+  }
+
+ private:
+  void plan(int units, int threads);
+  int units_ = -1;
+  std::vector<double> share_;  ///< fraction of the units per thread; sums to 1
+  std::vector<int> bounds_;    ///< thread t runs [bounds_[t], bounds_[t + 1])
+  std::vector<double> busy_;   ///< seconds thread t spent in its ranges since the last learn()
+};
+
+template <class F>
+int ThreadSplit::run(int units, int threads, F&& f) {
+  if (threads <= 1 || units < 4) return static_cast<int>(f(0, units));
+  if (units != units_ || static_cast<int>(share_.size()) != threads) plan(units, threads);
+  int total = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : total)
+  {
+    // A team smaller than asked for runs the ranges round-robin.
+    const int team = omp_get_num_threads();
+    for (int r = omp_get_thread_num(); r < threads; r += team) {
+      const double t0 = omp_get_wtime();
+      total += static_cast<int>(f(bounds_[static_cast<size_t>(r)], bounds_[static_cast<size_t>(r) + 1]));
+      busy_[static_cast<size_t>(r)] += omp_get_wtime() - t0;
+    }
+  }
+  return total;
+}
+
+/// Clumps per unit of the thread split (and per block of the contact loop's totals).
+constexpr int kClumpUnit = 16;
+constexpr int kDriftLanes = 4;  ///< clumps drifted side by side (integrate.cpp); divides kClumpUnit
+
 struct World::Impl {
   WorldDef def;
   double dt = 0.0;
@@ -252,6 +304,9 @@ struct World::Impl {
   // each other: kick + drift + member refresh, and force sum + kick.
   void kickClump(int c, double half_dt);
   Rotor driftClump(int c);  ///< returns the new orientation, also stored in orient[c]
+  /// Clump c's drift is the general splitting (aspherical, no dropped axis, L != 0), which kickDriftPlace
+  /// runs for kDriftLanes clumps side by side.
+  bool splitsFreeRotation(int c) const;
   void placeMembers(int c);
   void placeMembers(int c, const Rotor& orientation);
   void kickDriftPlace();  ///< first half kick, drift, member-sphere refresh; then the walls move
@@ -262,6 +317,13 @@ struct World::Impl {
   void checkFinite(StepStats& stats) const;
   // Counts made inside the parallel per-clump passes, so the serial checks of a step need no loop of their
   // own (a serial loop over the clumps caps what a second thread gains).
+  ThreadSplit split;  ///< of the per-step loops among the threads (not state: no effect on results)
+  int numUnits() const { return (numClumps() + kClumpUnit - 1) / kClumpUnit; }
+  /// First owner sphere of clump unit u (numSpheres() for u = numUnits()).
+  int unitFirstSphere(int u) const {
+    const int c = u * kClumpUnit;
+    return c < numClumps() ? clump_first[static_cast<size_t>(c)] : numSpheres();
+  }
   int clumps_past_skin = -1;  ///< by the last kickDriftPlace; -1 = not counted
   int nonfinite_clumps = -1;  ///< by the last reduceForces with a kick; -1 = not counted
 
@@ -325,19 +387,6 @@ inline void parallelFor(int n, int threads, F&& f) {
   }
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int i = 0; i < n; ++i) f(i);
-}
-
-/// parallelFor for an f that returns a bool; returns how many indices gave true.
-template <class F>
-inline int parallelCount(int n, int threads, F&& f) {
-  int count = 0;
-  if (threads <= 1 || n < 64) {
-    for (int i = 0; i < n; ++i) count += f(i) ? 1 : 0;
-    return count;
-  }
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : count)
-  for (int i = 0; i < n; ++i) count += f(i) ? 1 : 0;
-  return count;
 }
 
 /// Volume, centroid and inertia (per unit density, about the centroid) of a union of spheres, overlaps

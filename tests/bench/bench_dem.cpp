@@ -98,6 +98,7 @@ Scene fallingScene(int n, int threads, double restitution = 1.0, double local_da
   def.time_step = dt;
   def.verlet_skin = 0.5e-3;
   def.threads = threads;
+  dem::bindThreads(threads);  // as the clumpkit commands do
   Scene scene;
   scene.world = std::make_unique<dem::World>(def);
   dem::World& w = *scene.world;

@@ -261,3 +261,66 @@ TEST(TranslationalLeapfrog, ProjectileIsExact) {
               0.5 * world.mass(0) * c.velocity.squaredNorm() - world.mass(0) * def.gravity.dot(c.position),
               1e-9 * world.energy().total());
 }
+
+namespace {
+
+struct FreeBodyDef {
+  Vec3 inertia, w0;
+};
+
+/// The bodies side by side in one world, 10 m apart (no contacts, no gravity).
+dem::World freeBodies(const std::vector<FreeBodyDef>& bodies, double dt) {
+  dem::WorldDef def;
+  def.gravity = Vec3::Zero();
+  def.time_step = dt;
+  dem::World world(def);
+  const auto mat = world.addMaterial({});
+  for (size_t b = 0; b < bodies.size(); ++b) {
+    dem::ClumpShapeDef shape;
+    shape.spheres.push_back({Vec3::Zero(), 0.1});
+    shape.mass = 1.0;
+    shape.inertia = bodies[b].inertia.asDiagonal();
+    dem::ClumpDef c;
+    c.shape = world.addShape(shape);
+    c.material = mat;
+    c.position = Vec3(10.0 * static_cast<double>(b), 0.0, 0.0);
+    c.angular_velocity = bodies[b].w0;
+    world.addClump(c);
+  }
+  return world;
+}
+
+}  // namespace
+
+TEST(RotationalLeapfrog, ClumpsDriftedSideBySideMatchOneAtATime) {
+  // The drift runs four aspherical clumps side by side. Each must get the bits it gets alone: groups with
+  // a sphere or a linear rotor (one at a time), slow and fast spins mixed in one group (both half-angle
+  // series, picked per clump), an angle beyond the series (sine and cosine), and a last partial group.
+  const Vec3 top(1, 2, 3);
+  const std::vector<FreeBodyDef> bodies = {
+      {top, Vec3(0.5, 1.2, -0.7)},
+      {Vec3(1, 1, 1), Vec3(0.3, 0, 1)},  // a sphere: group 0 one at a time
+      {Vec3(0, 1, 1), Vec3(3, 0, 0.8)},
+      {top, Vec3(-0.2, 0.1, 0.4)},  // and a linear rotor
+      {top, Vec3(0.01, 0.02, -0.01)},
+      {Vec3(0.5, 2, 3), Vec3(1, -2, 0.5)},  // |x| < 1e-4 next to |x| > 1e-4
+      {Vec3(2, 3, 5), Vec3(0.004, 0.0, 0.01)},
+      {Vec3(0.1, 1, 1.05), Vec3(0.7, 0.7, 0.1)},
+      {Vec3(1e-4, 1, 1), Vec3(50, 0.7, 0.2)},
+      {top, Vec3(0.5, 1.2, -0.7)},  // a needle: |x| > 0.03
+      {top, Vec3(0.03, -0.01, 0.02)},
+      {Vec3(1, 3, 3.5), Vec3(2, 1, -1)},
+      {Vec3(1, 2, 2.5), Vec3(-1, 0.5, 2)}};  // group 3: one clump
+  const double dt = 0.01;
+  dem::World together = freeBodies(bodies, dt);
+  for (int s = 0; s < 500; ++s) together.step();
+  for (size_t b = 0; b < bodies.size(); ++b) {
+    SCOPED_TRACE("body " + std::to_string(b));
+    dem::World alone = freeBodies({bodies[b]}, dt);
+    for (int s = 0; s < 500; ++s) alone.step();
+    const auto id = static_cast<dem::ClumpId>(b);
+    EXPECT_EQ(together.orientation(id).coeffs(), alone.orientation(0).coeffs());
+    EXPECT_EQ(together.angularVelocity(id), alone.angularVelocity(0));
+    EXPECT_EQ(together.angularMomentum(id), alone.angularMomentum(0));
+  }
+}
