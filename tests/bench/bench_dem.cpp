@@ -13,6 +13,7 @@
 
 #include <clumpkit/dem/world.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <map>
@@ -88,9 +89,10 @@ Quat randomRotation(std::mt19937_64& rng) {
               b * std::sin(2 * kPi * u3));
 }
 
-/// N = 1000: 10 x 10 x 10 lattice; N = 4000: 20 x 20 x 10. Open box of five planes.
-Scene fallingScene(int n, int threads, double restitution = 1.0, double local_damping = 0.0,
-                   double dt = 2e-6) {
+/// N = 1000: 10 x 10 x 10 lattice; N = 4000: 20 x 20 x 10. Open box of five planes. The clumps are numbered
+/// layer by layer (x fastest); with `order`, clump k of the world is lattice clump (*order)[k].
+Scene fallingScene(int n, int threads, double restitution = 1.0, double local_damping = 0.0, double dt = 2e-6,
+                   const std::vector<int>* order = nullptr) {
   const int layers = 10;
   const int side = static_cast<int>(std::lround(std::sqrt(n / layers)));
   const double box = side * kCell;
@@ -117,6 +119,7 @@ Scene fallingScene(int n, int threads, double restitution = 1.0, double local_da
   }
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> jitter(-0.2, 0.2);
+  std::vector<dem::ClumpDef> lattice;
   for (int k = 0; k < layers; ++k)
     for (int j = 0; j < side; ++j)
       for (int i = 0; i < side; ++i) {
@@ -126,9 +129,13 @@ Scene fallingScene(int n, int threads, double restitution = 1.0, double local_da
         c.position = Vec3((i + 0.5) * kCell, (j + 0.5) * kCell, 4.6e-3 + k * kCell);
         c.orientation = randomRotation(rng);
         c.velocity = Vec3(jitter(rng), jitter(rng), -1.0 + jitter(rng));
-        w.addClump(c);
-        scene.spheres += sizes[static_cast<size_t>(c.shape)];
+        lattice.push_back(c);
       }
+  for (size_t k = 0; k < lattice.size(); ++k) {
+    const dem::ClumpDef& c = lattice[order ? static_cast<size_t>((*order)[k]) : k];
+    w.addClump(c);
+    scene.spheres += sizes[static_cast<size_t>(c.shape)];
+  }
   const std::vector<std::pair<Vec3, Vec3>> planes = {{Vec3::Zero(), Vec3::UnitX()},
                                                      {Vec3(box, 0, 0), -Vec3::UnitX()},
                                                      {Vec3::Zero(), Vec3::UnitY()},
@@ -190,9 +197,19 @@ void BM_DenseBed(benchmark::State& state) {
       poses.push_back({settle.world->position(c), settle.world->orientation(c)});
     cache[n] = poses;
   }
-  Scene scene = fallingScene(n, static_cast<int>(state.range(1)));
+  // Numbering 0: layer by layer, as the clumps were made. 1: along x, by settled position. The bed is
+  // 10 cells wide and ~4 clumps thin, so each thread's run of consecutive clumps is a thin horizontal
+  // sheet of the bed with numbering 0 and a slab across x with 1 (README, "Threads").
+  std::vector<int> order(cache[n].size());
+  for (size_t c = 0; c < order.size(); ++c) order[c] = static_cast<int>(c);
+  if (state.range(2) == 1)
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+      return cache[n][static_cast<size_t>(a)].x.x() < cache[n][static_cast<size_t>(b)].x.x();
+    });
+  Scene scene = fallingScene(n, static_cast<int>(state.range(1)), 1.0, 0.0, 2e-6, &order);
   for (int c = 0; c < scene.world->numClumps(); ++c) {
-    scene.world->setPose(c, cache[n][static_cast<size_t>(c)].x, cache[n][static_cast<size_t>(c)].q);
+    const Pose& pose = cache[n][static_cast<size_t>(order[static_cast<size_t>(c)])];
+    scene.world->setPose(c, pose.x, pose.q);
     scene.world->setVelocity(c, Vec3::Zero(), Vec3::Zero());
   }
   int contacts = 0;
@@ -215,10 +232,18 @@ void args(benchmark::internal::Benchmark* b) {
   b->Iterations(benchSteps())->Unit(benchmark::kMillisecond)->UseRealTime();
 }
 
+/// Dense bed: N, threads, numbering (0 layer by layer, 1 along x).
+void bedArgs(benchmark::internal::Benchmark* b) {
+  for (int n : {1000, 4000})
+    for (int t : {1, 2})
+      for (int numbering : {0, 1}) b->Args({n, t, numbering});
+  b->Iterations(benchSteps())->Unit(benchmark::kMillisecond)->UseRealTime();
+}
+
 }  // namespace
 
 BENCHMARK(BM_FallingClumps)->Apply(args);
-BENCHMARK(BM_DenseBed)->Apply(args);
+BENCHMARK(BM_DenseBed)->Apply(bedArgs);
 BENCHMARK(BM_FallingScaling)
     ->Arg(1000)
     ->Arg(4000)
