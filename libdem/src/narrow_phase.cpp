@@ -3,8 +3,9 @@
 //
 // Each pair writes only its own record, so the pair loop runs in parallel without atomics; every clump
 // then sums its records in pair order. Sums are formed in the same order for any thread count, so the
-// trajectory is bit-identical on 1 and 2 threads. Work is split in fixed blocks of owner spheres and the
-// block totals (energy dissipated, contact count, overlap) are combined in block order.
+// trajectory is bit-identical on 1 and 2 threads. Work is split in units of kClumpUnit clumps (by their
+// owner spheres), and the unit totals (energy dissipated, contact count, overlap) are combined in unit
+// order.
 #include <algorithm>
 #include <cmath>
 

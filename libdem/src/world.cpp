@@ -11,6 +11,7 @@
 
 #ifdef __linux__
 #include <sched.h>
+#include <unistd.h>
 #endif
 
 #include "contact_models.hpp"
@@ -278,23 +279,24 @@ WallId World::addWall(const WallDef& def) {
   return static_cast<WallId>(m.walls.size() - 1);
 }
 
-// Mixes material pairs, picks the skin and the time step, and evaluates the forces at t = 0 so that the
-// first half kick uses them (velocity-Verlet form of the leapfrog).
 bool bindThreads(int threads) {
 #ifdef __linux__
-  if (std::getenv("OMP_PROC_BIND") || std::getenv("OMP_PLACES")) return false;
-  // The CPUs the process could use before the first binding; one thread gets all of them back.
+  // Any OpenMP or runtime affinity setting, OMP_PROC_BIND=false included, is the user's choice.
+  for (const char* name : {"OMP_PROC_BIND", "OMP_PLACES", "GOMP_CPU_AFFINITY", "KMP_AFFINITY"})
+    if (std::getenv(name)) return false;
+  // The CPUs the process could use before the first binding (the main thread's mask, whichever thread
+  // calls first).
   static const cpu_set_t allowed = [] {
     cpu_set_t set;
     CPU_ZERO(&set);
-    if (sched_getaffinity(0, sizeof set, &set) != 0) CPU_ZERO(&set);
+    if (sched_getaffinity(getpid(), sizeof set, &set) != 0) CPU_ZERO(&set);
     return set;
   }();
-  if (threads <= 1) {
-    if (CPU_COUNT(&allowed) > 0) sched_setaffinity(0, sizeof allowed, &allowed);
-    return false;
-  }
-  if (CPU_COUNT(&allowed) < threads) return false;
+  if (CPU_COUNT(&allowed) == 0) return false;
+  // The calling thread gets every CPU back first, so a declined call leaves no earlier binding behind
+  // and new OpenMP workers do not inherit a one-CPU mask.
+  sched_setaffinity(0, sizeof allowed, &allowed);
+  if (threads <= 1 || CPU_COUNT(&allowed) < threads) return false;
   std::vector<int> cpus;
   for (int c = 0; c < CPU_SETSIZE; ++c)
     if (CPU_ISSET(c, &allowed)) cpus.push_back(c);
@@ -307,6 +309,10 @@ bool bindThreads(int threads) {
       CPU_SET(cpus[static_cast<size_t>(omp_get_thread_num())], &one);
       bound += sched_setaffinity(0, sizeof one, &one) == 0 ? 1 : 0;
     }
+  }
+  if (bound != threads) {
+#pragma omp parallel num_threads(threads)
+    sched_setaffinity(0, sizeof allowed, &allowed);
   }
   return bound == threads;
 #else
@@ -355,6 +361,8 @@ void ThreadSplit::learn() {
   plan(units_, static_cast<int>(nt));
 }
 
+// Mixes material pairs, picks the skin and the time step, and evaluates the forces at t = 0 so that the
+// first half kick uses them (velocity-Verlet form of the leapfrog).
 void World::Impl::prepare() {
   const size_t nm = materials.size();
   pair_params.assign(nm * nm, PairParams{});

@@ -161,10 +161,6 @@ class ThreadSplit {
   int run(int units, int threads, F&& f);
   /// Moves the split towards equal times for the time measured since the last call.
   void learn();
-  /// Fraction of the units thread t gets (for tests and reports).
-  double share(int t) const {
-    return t < static_cast<int>(share_.size()) ? share_[static_cast<size_t>(t)] : 0.0;
-  }
 
  private:
   void plan(int units, int threads);
@@ -194,7 +190,9 @@ int ThreadSplit::run(int units, int threads, F&& f) {
 
 /// Clumps per unit of the thread split (and per block of the contact loop's totals).
 constexpr int kClumpUnit = 16;
-constexpr int kDriftLanes = 4;  ///< clumps drifted side by side (integrate.cpp); divides kClumpUnit
+constexpr int kDriftLanes = 4;  ///< clumps drifted side by side (integrate.cpp)
+// A group of lanes must not straddle two threads' ranges of units.
+static_assert(kClumpUnit % kDriftLanes == 0, "kDriftLanes must divide kClumpUnit");
 
 struct World::Impl {
   WorldDef def;
@@ -315,8 +313,6 @@ struct World::Impl {
   bool needsRebuild() const;
   bool finiteState(int c) const;
   void checkFinite(StepStats& stats) const;
-  // Counts made inside the parallel per-clump passes, so the serial checks of a step need no loop of their
-  // own (a serial loop over the clumps caps what a second thread gains).
   ThreadSplit split;  ///< of the per-step loops among the threads (not state: no effect on results)
   int numUnits() const { return (numClumps() + kClumpUnit - 1) / kClumpUnit; }
   /// First owner sphere of clump unit u (numSpheres() for u = numUnits()).
@@ -324,6 +320,8 @@ struct World::Impl {
     const int c = u * kClumpUnit;
     return c < numClumps() ? clump_first[static_cast<size_t>(c)] : numSpheres();
   }
+  // Counts made inside the parallel per-clump passes, so the serial checks of a step need no loop of their
+  // own (a serial loop over the clumps caps what a second thread gains).
   int clumps_past_skin = -1;  ///< by the last kickDriftPlace; -1 = not counted
   int nonfinite_clumps = -1;  ///< by the last reduceForces with a kick; -1 = not counted
 

@@ -268,8 +268,10 @@ struct FreeBodyDef {
   Vec3 inertia, w0;
 };
 
-/// The bodies side by side in one world, 10 m apart (no contacts, no gravity).
-dem::World freeBodies(const std::vector<FreeBodyDef>& bodies, double dt) {
+/// The bodies side by side in one world, 100 m apart (no contacts, no gravity), each of two off-centre
+/// spheres and moving, so that the drift's translation and the member placement are compared too. Body k
+/// starts as the (first + k)-th of the row.
+dem::World freeBodies(const std::vector<FreeBodyDef>& bodies, double dt, int first = 0) {
   dem::WorldDef def;
   def.gravity = Vec3::Zero();
   def.time_step = dt;
@@ -277,13 +279,17 @@ dem::World freeBodies(const std::vector<FreeBodyDef>& bodies, double dt) {
   const auto mat = world.addMaterial({});
   for (size_t b = 0; b < bodies.size(); ++b) {
     dem::ClumpShapeDef shape;
-    shape.spheres.push_back({Vec3::Zero(), 0.1});
+    shape.spheres.push_back({Vec3(0.05, 0.02, -0.01), 0.1});
+    shape.spheres.push_back({Vec3(-0.03, 0.04, 0.02), 0.08});
     shape.mass = 1.0;
+    shape.centroid = Vec3::Zero();
     shape.inertia = bodies[b].inertia.asDiagonal();
     dem::ClumpDef c;
     c.shape = world.addShape(shape);
     c.material = mat;
-    c.position = Vec3(10.0 * static_cast<double>(b), 0.0, 0.0);
+    const double slot = static_cast<double>(first) + static_cast<double>(b);
+    c.position = Vec3(100.0 * slot, 0.0, 0.0);
+    c.velocity = Vec3(0.3, -0.1 * slot, 0.7);
     c.angular_velocity = bodies[b].w0;
     world.addClump(c);
   }
@@ -298,27 +304,35 @@ TEST(RotationalLeapfrog, ClumpsDriftedSideBySideMatchOneAtATime) {
   // series, picked per clump), an angle beyond the series (sine and cosine), and a last partial group.
   const Vec3 top(1, 2, 3);
   const std::vector<FreeBodyDef> bodies = {
+      // Group 0, one at a time: a sphere (1) and a linear rotor (2).
       {top, Vec3(0.5, 1.2, -0.7)},
-      {Vec3(1, 1, 1), Vec3(0.3, 0, 1)},  // a sphere: group 0 one at a time
+      {Vec3(1, 1, 1), Vec3(0.3, 0, 1)},
       {Vec3(0, 1, 1), Vec3(3, 0, 0.8)},
-      {top, Vec3(-0.2, 0.1, 0.4)},  // and a linear rotor
+      {top, Vec3(-0.2, 0.1, 0.4)},
+      // Group 1, side by side: half angles below 1e-4 (4, 6) next to larger ones.
       {top, Vec3(0.01, 0.02, -0.01)},
-      {Vec3(0.5, 2, 3), Vec3(1, -2, 0.5)},  // |x| < 1e-4 next to |x| > 1e-4
+      {Vec3(0.5, 2, 3), Vec3(1, -2, 0.5)},
       {Vec3(2, 3, 5), Vec3(0.004, 0.0, 0.01)},
       {Vec3(0.1, 1, 1.05), Vec3(0.7, 0.7, 0.1)},
+      // Group 2: a needle (8) turning more than 0.06 rad per sub-step about its axis (sine and cosine).
       {Vec3(1e-4, 1, 1), Vec3(50, 0.7, 0.2)},
-      {top, Vec3(0.5, 1.2, -0.7)},  // a needle: |x| > 0.03
+      {top, Vec3(0.5, 1.2, -0.7)},
       {top, Vec3(0.03, -0.01, 0.02)},
       {Vec3(1, 3, 3.5), Vec3(2, 1, -1)},
-      {Vec3(1, 2, 2.5), Vec3(-1, 0.5, 2)}};  // group 3: one clump
+      // Group 3: one clump.
+      {Vec3(1, 2, 2.5), Vec3(-1, 0.5, 2)}};
   const double dt = 0.01;
   dem::World together = freeBodies(bodies, dt);
   for (int s = 0; s < 500; ++s) together.step();
   for (size_t b = 0; b < bodies.size(); ++b) {
     SCOPED_TRACE("body " + std::to_string(b));
-    dem::World alone = freeBodies({bodies[b]}, dt);
+    dem::World alone = freeBodies({bodies[b]}, dt, static_cast<int>(b));
     for (int s = 0; s < 500; ++s) alone.step();
     const auto id = static_cast<dem::ClumpId>(b);
+    EXPECT_EQ(together.position(id), alone.position(0));
+    for (int k = 0; k < 2; ++k)
+      EXPECT_EQ(together.spherePosition(2 * static_cast<int>(b) + k), alone.spherePosition(k));
+    EXPECT_EQ(together.velocity(id), alone.velocity(0));
     EXPECT_EQ(together.orientation(id).coeffs(), alone.orientation(0).coeffs());
     EXPECT_EQ(together.angularVelocity(id), alone.angularVelocity(0));
     EXPECT_EQ(together.angularMomentum(id), alone.angularMomentum(0));

@@ -16,7 +16,7 @@ namespace {
 
 BoxSceneOptions options(int threads, bool extras) {
   BoxSceneOptions o;
-  o.clumps = 400;  // ~1,800 spheres: several blocks of the pair loop, and the clump loops go parallel
+  o.clumps = 403;  // ~1,800 spheres: the loops go parallel, with a partial unit and a partial lane group
   o.threads = threads;
   o.time_step = 5e-6;
   if (extras) {

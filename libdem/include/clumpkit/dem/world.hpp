@@ -176,12 +176,14 @@ struct ContactInfo {
 
 /// Binds OpenMP's threads for a team of `threads`, the calling thread included, one to each CPU the
 /// process may run on (thread t to the t-th). For one thread it gives the calling thread back every CPU
-/// the process had. It does nothing when OMP_PROC_BIND or OMP_PLACES is set (OpenMP's own binding
-/// stands), with fewer CPUs than threads, or off Linux. Unbound, a 2-thread step of the N = 1,000 dense
-/// bed on the 2-core CI VM once ran slower than a 1-thread one (0.294 against 0.253 ms); bound, at the
-/// same moment, it ran in 0.142 ms. The binding outlives the call, so a tool that embeds libdem decides
-/// whether its threads may be bound; the clumpkit commands and benchmarks call it. Returns true if it bound
-/// the threads.
+/// the process had. It does nothing when OMP_PROC_BIND (even =false), OMP_PLACES, GOMP_CPU_AFFINITY or
+/// KMP_AFFINITY is set (the user's affinity settings stand), and off Linux; with fewer CPUs than threads
+/// it only unbinds the calling thread. The t-th CPU in the process's list may be a hyperthread sibling
+/// of the (t-1)-th on machines that number them so; the 2-core CI VM has one thread per core. Unbound, a
+/// 2-thread step of the N = 1,000 dense bed on that VM once ran slower than a 1-thread one (0.294
+/// against 0.253 ms); bound, at the same moment, it ran in 0.142 ms. The binding outlives the call, so a
+/// tool that embeds libdem decides whether its threads may be bound; the clumpkit commands and benchmarks
+/// call it. Call it outside parallel regions. Returns true if it bound the threads.
 bool bindThreads(int threads);
 
 class World {
