@@ -228,32 +228,23 @@ inline void driftSplit(World::Impl& m, int c0, Rotor* out) {
 }  // namespace
 
 bool World::Impl::splitsFreeRotation(int c) const {
-  const Vec3& inv = inv_moments[c];
-  return !isotropic[c] && inv.minCoeff() > 0.0 && ang_mom[c].squaredNorm() > 0.0;
+  return rigid_axis[c] < 0 && ang_mom[c].squaredNorm() > 0.0;
 }
 
 Rotor World::Impl::driftClump(int c) {
-  const double h = dt;
-  Rotor q = rotorOf(orient[c]);
-  const Vec3& inv = inv_moments[c];
-  const double lx = ang_mom[c].x(), ly = ang_mom[c].y(), lz = ang_mom[c].z();
-  // A linear rotor (one zero moment, the other two equal) turns rigidly about L, which is normal to its
-  // axis: exact. So does an isotropic body.
-  int axis = isotropic[c] ? 0 : -1;
-  if (axis < 0 && (inv(0) == 0.0) + (inv(1) == 0.0) + (inv(2) == 0.0) == 1) {
-    const Vec3& mom = moments[c];
-    int b = -1;
-    for (int k = 0; k < 3; ++k)
-      if (inv(k) != 0.0) (axis < 0 ? axis : b) = k;
-    if (!(std::abs(mom(axis) - mom(b)) <= 1e-12 * mom.maxCoeff())) axis = -1;
-  }
-  if (axis < 0 && lx * lx + ly * ly + lz * lz > 0.0) {
+  if (splitsFreeRotation(c)) {
+    Rotor q;
     driftSplit<1>(*this, c, &q);
     return q;
   }
-  pos[c] += h * vel[c];
+  pos[c] += dt * vel[c];
+  Rotor q = rotorOf(orient[c]);
+  const int axis = rigid_axis[c];
   double angle = 0.0;
-  if (axis >= 0) angle = rotateWorld(q, inv(axis) * lx, inv(axis) * ly, inv(axis) * lz, h);
+  if (axis >= 0) {
+    const double k = inv_moments[c](axis);
+    angle = rotateWorld(q, k * ang_mom[c].x(), k * ang_mom[c].y(), k * ang_mom[c].z(), dt);
+  }
   return storeOrientation(*this, c, q, angle);
 }
 
@@ -283,7 +274,7 @@ void World::Impl::kickDriftPlace() {
   constexpr int N = kDriftLanes;
   clumps_past_skin = split.run(numUnits(), threads, [&](int u0, int u1) {
     int past = 0;
-    for (int c0 = u0 * kClumpUnit; c0 < std::min(n, u1 * kClumpUnit); c0 += N) {
+    for (int c0 = unitFirstClump(u0); c0 < unitFirstClump(u1); c0 += N) {
       const int count = std::min(N, n - c0);
       for (int a = 0; a < count; ++a) kickClump(c0 + a, half);
       Rotor q[N];

@@ -444,7 +444,7 @@ void World::Impl::reduceForces(double kick_dt) {
   if (kick_dt > 0.0) {
     nonfinite_clumps = split.run(numUnits(), threads, [&](int u0, int u1) {
       int bad = 0;
-      for (int c = u0 * kClumpUnit; c < std::min(nc, u1 * kClumpUnit); ++c) {
+      for (int c = unitFirstClump(u0); c < unitFirstClump(u1); ++c) {
         reduceClump(c);
         kickClump(c, kick_dt);
         bad += finiteState(c) ? 0 : 1;

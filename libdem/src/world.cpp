@@ -232,7 +232,17 @@ ClumpId World::addClump(const ClumpDef& def) {
   m.inv_mass.push_back(1.0 / mass);
   m.moments.push_back(principal);
   m.inv_moments.push_back(inv);
-  m.isotropic.push_back(principal(2) - principal(0) <= 1e-12 * imax ? 1 : 0);
+  // An isotropic body (axis 0) or a linear rotor (one dropped moment, the other two equal; the axis of
+  // either equal moment) turns rigidly about L, which for the rotor is normal to its axis: an exact drift.
+  // Any other clump takes the NO_SQUISH splitting (-1).
+  int axis = principal(2) - principal(0) <= 1e-12 * imax ? 0 : -1;
+  if (axis < 0 && (inv(0) == 0.0) + (inv(1) == 0.0) + (inv(2) == 0.0) == 1) {
+    int b = -1;
+    for (int k = 0; k < 3; ++k)
+      if (inv(k) != 0.0) (axis < 0 ? axis : b) = k;
+    if (!(std::abs(principal(axis) - principal(b)) <= 1e-12 * imax)) axis = -1;
+  }
+  m.rigid_axis.push_back(static_cast<std::int8_t>(axis));
   m.clump_shape.push_back(def.shape);
   m.clump_material.push_back(def.material);
   m.clump_first.push_back(static_cast<int>(m.sph_rad.size()));
@@ -442,7 +452,7 @@ void World::Impl::prepare() {
   }
   // Clumps are added one by one, so these arrays grew by doubling: give back the spare capacity.
   auto shrink = [](auto&... v) { (v.shrink_to_fit(), ...); };
-  shrink(pos, vel, ang_mom, omega, force, torque, orient, mass, inv_mass, moments, inv_moments, isotropic,
+  shrink(pos, vel, ang_mom, omega, force, torque, orient, mass, inv_mass, moments, inv_moments, rigid_axis,
          clump_shape, clump_material, clump_first, ref_pos, ref_angle, sph_pos, sph_rad, sph_clump,
          shape_body, shape_radius);
   prepared = true;
@@ -672,7 +682,7 @@ std::size_t World::memoryBytes() const {
   total += bytes(m.materials) + bytes(m.shapes) + bytes(m.shape_body) + bytes(m.shape_radius);
   total += bytes(m.pos) + bytes(m.vel) + bytes(m.ang_mom) + bytes(m.omega) + bytes(m.force) + bytes(m.torque);
   total += bytes(m.orient) + bytes(m.mass) + bytes(m.inv_mass) + bytes(m.moments) + bytes(m.inv_moments);
-  total += bytes(m.isotropic) + bytes(m.clump_shape) + bytes(m.clump_material) + bytes(m.clump_first);
+  total += bytes(m.rigid_axis) + bytes(m.clump_shape) + bytes(m.clump_material) + bytes(m.clump_first);
   total += bytes(m.ref_pos) + bytes(m.ref_angle) + bytes(m.ext_force) + bytes(m.ext_torque);
   total += bytes(m.sph_pos) + bytes(m.sph_rad) + bytes(m.sph_clump);
   total += bytes(m.walls) + bytes(m.wall_ref) + bytes(m.wall_contacts) + bytes(m.wall_kn) +

@@ -211,7 +211,7 @@ struct World::Impl {
   std::vector<Quat> orient;  ///< principal frame into world
   std::vector<double> mass, inv_mass;
   std::vector<Vec3> moments, inv_moments;  ///< principal; inv = 0 for a dropped (degenerate) axis
-  std::vector<std::uint8_t> isotropic;
+  std::vector<std::int8_t> rigid_axis;  ///< drift turns rigidly about L at inv_moments(axis); -1: splitting
   std::vector<ShapeId> clump_shape;
   std::vector<MaterialId> clump_material;
   std::vector<int> clump_first;             ///< first member sphere
@@ -302,8 +302,8 @@ struct World::Impl {
   // each other: kick + drift + member refresh, and force sum + kick.
   void kickClump(int c, double half_dt);
   Rotor driftClump(int c);  ///< returns the new orientation, also stored in orient[c]
-  /// Clump c's drift is the general splitting (aspherical, no dropped axis, L != 0), which kickDriftPlace
-  /// runs for kDriftLanes clumps side by side.
+  /// Clump c's drift is the NO_SQUISH splitting (rigid_axis < 0, L != 0), which kickDriftPlace runs for
+  /// kDriftLanes clumps side by side.
   bool splitsFreeRotation(int c) const;
   void placeMembers(int c);
   void placeMembers(int c, const Rotor& orientation);
@@ -315,9 +315,11 @@ struct World::Impl {
   void checkFinite(StepStats& stats) const;
   ThreadSplit split;  ///< of the per-step loops among the threads (not state: no effect on results)
   int numUnits() const { return (numClumps() + kClumpUnit - 1) / kClumpUnit; }
-  /// First owner sphere of clump unit u (numSpheres() for u = numUnits()).
+  /// First clump of unit u (numClumps() for u = numUnits()).
+  int unitFirstClump(int u) const { return std::min(numClumps(), u * kClumpUnit); }
+  /// First owner sphere of unit u (numSpheres() for u = numUnits()).
   int unitFirstSphere(int u) const {
-    const int c = u * kClumpUnit;
+    const int c = unitFirstClump(u);
     return c < numClumps() ? clump_first[static_cast<size_t>(c)] : numSpheres();
   }
   // Counts made inside the parallel per-clump passes, so the serial checks of a step need no loop of their
