@@ -680,10 +680,9 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   wd.gravity = Vec3(0, 0, -9.81);
   wd.time_step = config.time_step;
   wd.time_step_safety = config.time_step_safety;
-  // A poured column falls fast and a precessing mould sweeps the whole specimen, so rebuilds dominate
-  // with libdem's default skin (0.2 of the smallest radius); half the smallest member radius lists a few
-  // more pairs but rebuilds about 2.5 times less often (same results: the skin only changes the work).
-  if (std::isfinite(smallest_radius)) wd.verlet_skin = 0.5 * smallest_radius;
+  // The skin is libdem's automatic one: a poured column falls fast and a precessing mould sweeps the whole
+  // specimen, so it settles near its ceiling of half the smallest member radius (same results and speed as
+  // that fixed skin in a 12-gyration check; the skin changes the work, never the trajectory).
   wd.threads = options.threads;
   dem::bindThreads(options.threads);
   dem::World world(wd);

@@ -30,6 +30,96 @@ inline int cellCoord(double x, double lo, double h, int n) {
 
 }  // namespace
 
+// The automatic skin. A thick skin lists pairs that are not touching, and each costs work at every step
+// (distance test, zero record, force sums); a thin one makes motion trigger rebuilds sooner. For small
+// skins the idle pairs grow about linearly with the skin s and the steps between rebuilds too, so the cost
+// per step is a s + b / s, least where both terms are equal: s' = s sqrt(b / a). Both terms are taken from
+// counts (pairs listed, pairs in force, steps since the last rebuild), not timings, so the same run
+// rebuilds at the same steps on any machine. The lists never miss a contact whatever the skin, and the
+// force sums add pairs in canonical order with zero records for idle pairs, so the skin changes the work
+// and not a bit of the trajectory. Costs are in units of one idle pair for one step, measured on the
+// dense bed of tests/bench/bench_dem.cpp: about 7 ns per idle pair-step; a rebuild about 450 ns per sphere
+// plus 200 ns per listed pair (a sparse scene rebuilds for a third of that, and its skin goes to the
+// ceiling all the same).
+double World::Impl::rebuildCost() const {
+  constexpr double kPerSphere = 64.0, kPerPair = 29.0;
+  return kPerSphere * numSpheres() + kPerPair * static_cast<double>(pair_i.size() + wpair_s.size());
+}
+
+double World::Impl::idlePairs() const {
+  const double listed = static_cast<double>(pair_i.size() + wpair_s.size());
+  const double in_use = last_stats.contacts + (any_mastic ? last_stats.mastic_bonds : 0);
+  return std::max(listed - in_use, 0.0);
+}
+
+void World::Impl::adaptSkin() {
+  const auto steps = static_cast<double>(step - last_rebuild_step);
+  if (!(steps >= 1.0) || !(min_radius > 0.0)) return;
+  const double idle = std::max(idlePairs(), 1.0);
+  const double factor = std::clamp(std::sqrt(rebuildCost() / steps / idle), 0.5, 2.0);
+  skin = std::clamp(skin * factor, kAutoSkinMin * min_radius, kAutoSkinMax * min_radius);
+}
+
+// A bed at rest never moves past its skin, so its idle pairs would be paid for ever: once they have cost
+// four rebuilds since the last one, a rebuild (which halves the skin, adaptSkin) pays for itself.
+bool World::Impl::skinShrinkPays() const {
+  if (!auto_skin || dirty || !(skin > kAutoSkinMin * min_radius * (1.0 + 1e-12))) return false;
+  return static_cast<double>(step - last_rebuild_step) * idlePairs() > 4.0 * rebuildCost();
+}
+
+// Who works on which units changes the locality of the work, never the results (per-unit records and
+// totals). Units taken in index order give each thread one block of memory; units sorted along the scene
+// interleave the threads' memory, which costs where the blocks meet (measured: falling clumps 20 % slower
+// on 2 threads), but they confine a thread to one slab, which pays when index order puts touching
+// clumps on different threads (a bed numbered layer by layer as it was poured: 1.5x faster at 4,000
+// clumps). So the sorted order is taken only where it halves the listed pairs that cross threads.
+void World::Impl::chooseUnitOrder() {
+  const int nu = numUnits();
+  std::vector<int> along = unitsAlongWidestAxis();
+  std::vector<int> thread_in_order(static_cast<size_t>(nu)), thread_by_index(static_cast<size_t>(nu));
+  for (int p = 0; p < nu; ++p) {
+    const int t = static_cast<int>(static_cast<long long>(p) * threads / nu);  // an even split
+    thread_by_index[static_cast<size_t>(p)] = t;
+    thread_in_order[static_cast<size_t>(along[static_cast<size_t>(p)])] = t;
+  }
+  long long cross_index = 0, cross_sorted = 0;
+  for (size_t p = 0; p < pair_i.size(); ++p) {
+    const auto ua = static_cast<size_t>(sph_clump[pair_i[p]] / kClumpUnit);
+    const auto ub = static_cast<size_t>(sph_clump[pair_j[p]] / kClumpUnit);
+    cross_index += thread_by_index[ua] != thread_by_index[ub];
+    cross_sorted += thread_in_order[ua] != thread_in_order[ub];
+  }
+  if (2 * cross_sorted < cross_index) {
+    split.setOrder(std::move(along));
+    ++times.sorted_splits;
+  } else {
+    split.setOrder({});
+  }
+}
+
+std::vector<int> World::Impl::unitsAlongWidestAxis() const {
+  const int nu = numUnits();
+  std::vector<Vec3> centre(static_cast<size_t>(nu), Vec3::Zero());
+  Vec3 sum = Vec3::Zero(), sum2 = Vec3::Zero();
+  for (int u = 0; u < nu; ++u) {
+    Vec3 c = Vec3::Zero();
+    for (int k = unitFirstClump(u); k < unitFirstClump(u + 1); ++k) c += pos[k];
+    c /= static_cast<double>(unitFirstClump(u + 1) - unitFirstClump(u));
+    if (!std::isfinite(c.sum())) c.setZero();  // the run stops on it; the sort needs an order
+    centre[static_cast<size_t>(u)] = c;
+    sum += c;
+    sum2 += c.cwiseProduct(c);
+  }
+  int axis = 0;
+  (sum2 - sum.cwiseProduct(sum) / std::max(nu, 1)).maxCoeff(&axis);
+  std::vector<int> order(static_cast<size_t>(nu));
+  for (int u = 0; u < nu; ++u) order[static_cast<size_t>(u)] = u;
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    return centre[static_cast<size_t>(a)](axis) < centre[static_cast<size_t>(b)](axis);
+  });
+  return order;
+}
+
 void World::Impl::saveActiveContacts() {
   old_i.clear();
   old_j.clear();
@@ -69,6 +159,9 @@ void World::Impl::rebuildNeighbours() {
   const int ns = numSpheres();
   const int nc = numClumps();
   if (!dirty || !pair_i.empty() || !wpair_s.empty()) saveActiveContacts();
+  // A forced rebuild (clumps added or moved by hand, a restart) says nothing about how fast they move.
+  if (auto_skin && !dirty) adaptSkin();
+  last_rebuild_step = step;
   dirty = false;
 
   // Bounds of the finite sphere positions.
@@ -297,6 +390,7 @@ void World::Impl::rebuildNeighbours() {
     ref_pos[c] = pos[c];
     ref_angle[c] = 0.0;
   }
+  if (threads > 1) chooseUnitOrder();
   wall_ref = walls;
   clumps_past_skin = -1;  // counted against the old reference poses
 }

@@ -307,7 +307,7 @@ bool World::Impl::movedPastSkin(int c) const {
 
 bool World::Impl::needsRebuild() const {
   if (dirty) return true;
-  if (clumps_past_skin > 0) return true;
+  if (clumps_past_skin > 0 || skinShrinkPays()) return true;
   if (clumps_past_skin < 0) {
     const int n = numClumps();
     for (int c = 0; c < n; ++c)

@@ -270,6 +270,9 @@ RunResult runScene(const Scene& scene, const RunOptions& options) {
         number(result.seconds) + " s: " + number(steps * world.numSpheres() / result.seconds) +
         " sphere-steps/s on " + std::to_string(options.threads > 0 ? options.threads : scene.world.threads) +
         " thread(s)");
+  if (steps > 0.0)
+    log("neighbour lists: " + std::to_string(world.stageTimes().rebuilds) + " rebuilds, skin " +
+        number(world.verletSkin()) + " m" + (scene.world.verlet_skin > 0.0 ? "" : " (automatic)"));
   return result;
 }
 

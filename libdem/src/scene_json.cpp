@@ -581,7 +581,15 @@ Scene parseScene(const std::string& json_text, const std::string& file, const st
     scene.world.time_step_safety = r.positive(*v, "/time_step_safety");
     if (scene.world.time_step_safety > 1.0) r.fail("/time_step_safety", "must be in (0, 1]");
   }
-  if (const json* v = r.find(doc, "verlet_skin")) scene.world.verlet_skin = r.positive(*v, "/verlet_skin");
+  if (const json* v = r.find(doc, "verlet_skin")) {
+    if (v->is_string()) {
+      if (v->get<std::string>() != "auto")
+        r.fail("/verlet_skin", "must be a positive number (m) or \"auto\"");
+      scene.world.verlet_skin = 0.0;
+    } else {
+      scene.world.verlet_skin = r.positive(*v, "/verlet_skin");
+    }
+  }
   if (const json* v = r.find(doc, "max_overlap_ratio")) {
     scene.world.max_overlap_ratio = r.positive(*v, "/max_overlap_ratio");
     if (scene.world.max_overlap_ratio > 1.0) r.fail("/max_overlap_ratio", "must be in (0, 1]");

@@ -427,7 +427,8 @@ void World::Impl::prepare() {
   }
   min_radius = sph_rad.empty() ? 0.0 : *std::min_element(sph_rad.begin(), sph_rad.end());
   max_radius = sph_rad.empty() ? 0.0 : *std::max_element(sph_rad.begin(), sph_rad.end());
-  skin = def.verlet_skin > 0.0 ? def.verlet_skin : 0.2 * min_radius;
+  auto_skin = !(def.verlet_skin > 0.0);
+  skin = auto_skin ? kAutoSkinStart * min_radius : def.verlet_skin;
   resolveTimeStep();
   updateMasticCoefficients();
   time = static_cast<double>(step) * dt;
@@ -672,6 +673,12 @@ void World::setThreads(int threads) {
 int World::threads() const { return impl_->threads; }
 const StageTimes& World::stageTimes() const { return impl_->times; }
 int World::numNeighbourPairs() const { return static_cast<int>(impl_->pair_i.size()); }
+double World::verletSkin() const {
+  const auto& m = *impl_;
+  if (m.prepared) return m.skin;
+  if (m.def.verlet_skin > 0.0) return m.def.verlet_skin;
+  return m.sph_rad.empty() ? 0.0 : kAutoSkinStart * *std::min_element(m.sph_rad.begin(), m.sph_rad.end());
+}
 
 std::size_t World::memoryBytes() const {
   const auto& m = *impl_;

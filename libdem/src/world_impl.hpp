@@ -155,15 +155,20 @@ struct Rotor {
 /// writes only its own outputs, so the results do not depend on the split.
 class ThreadSplit {
  public:
-  /// Runs f(u0, u1) for each thread's range of [0, units) and returns the sum of the results; adds each
-  /// thread's time to what learn() uses. Serial for one thread or fewer than four units.
+  /// Runs f(u0, u1) over each thread's share of the units [0, units), as runs of consecutive units, and
+  /// returns the sum of the results; adds each thread's time to what learn() uses. Serial for one thread or
+  /// fewer than four units.
   template <class F>
   int run(int units, int threads, F&& f);
   /// Moves the split towards equal times for the time measured since the last call.
   void learn();
+  /// The order in which the threads take the units (a permutation of [0, units)): thread 0 the first
+  /// share, and so on. Without one, or when the count no longer matches, in index order.
+  void setOrder(std::vector<int> order) { order_ = std::move(order); }
 
  private:
   void plan(int units, int threads);
+  std::vector<int> order_;
   int units_ = -1;
   std::vector<double> share_;  ///< fraction of the units per thread; sums to 1
   std::vector<int> bounds_;    ///< thread t runs [bounds_[t], bounds_[t + 1])
@@ -179,14 +184,30 @@ int ThreadSplit::run(int units, int threads, F&& f) {
   {
     // A team smaller than asked for runs the ranges round-robin.
     const int team = omp_get_num_threads();
+    const bool ordered = static_cast<int>(order_.size()) == units;
     for (int r = omp_get_thread_num(); r < threads; r += team) {
       const double t0 = omp_get_wtime();
-      total += static_cast<int>(f(bounds_[static_cast<size_t>(r)], bounds_[static_cast<size_t>(r) + 1]));
+      const int p0 = bounds_[static_cast<size_t>(r)], p1 = bounds_[static_cast<size_t>(r) + 1];
+      if (!ordered) {
+        total += static_cast<int>(f(p0, p1));
+      } else {
+        for (int p = p0; p < p1;) {
+          int q = p + 1;
+          while (q < p1 && order_[static_cast<size_t>(q)] == order_[static_cast<size_t>(q) - 1] + 1) ++q;
+          total +=
+              static_cast<int>(f(order_[static_cast<size_t>(p)], order_[static_cast<size_t>(q) - 1] + 1));
+          p = q;
+        }
+      }
       busy_[static_cast<size_t>(r)] += omp_get_wtime() - t0;
     }
   }
   return total;
 }
+
+/// The automatic Verlet skin (WorldDef::verlet_skin <= 0), in units of the smallest sphere radius: where it
+/// starts, and the range it moves in (broad_phase.cpp, adaptSkin).
+constexpr double kAutoSkinStart = 0.2, kAutoSkinMin = 0.05, kAutoSkinMax = 0.5;
 
 /// Clumps per unit of the thread split (and per block of the contact loop's totals).
 constexpr int kClumpUnit = 16;
@@ -238,7 +259,9 @@ struct World::Impl {
   bool any_local_damping = false;
   bool any_mastic = false;    ///< some material pair bonds through mastic
   double mastic_range = 0.0;  ///< largest mastic gap, m: the broad phase searches this much further
-  double skin = 0.0;
+  double skin = 0.0;          ///< of the current neighbour lists, m
+  bool auto_skin = false;     ///< skin chosen at each rebuild (WorldDef::verlet_skin <= 0)
+  std::int64_t last_rebuild_step = 0;
   bool dirty = true;  ///< neighbour lists must be rebuilt before the next force evaluation
 
   // ---- sphere-sphere neighbour pairs, canonical order: by owner sphere, then by partner index
@@ -317,6 +340,11 @@ struct World::Impl {
   int numUnits() const { return (numClumps() + kClumpUnit - 1) / kClumpUnit; }
   /// First clump of unit u (numClumps() for u = numUnits()).
   int unitFirstClump(int u) const { return std::min(numClumps(), u * kClumpUnit); }
+  /// The units sorted by their mean clump position along the axis where those means spread most: the
+  /// order in which the threads take them (ThreadSplit::setOrder), so that each thread works on one slab
+  /// of the scene whatever the clump numbering, and few contacts cross between threads.
+  std::vector<int> unitsAlongWidestAxis() const;
+  void chooseUnitOrder();  ///< index order or unitsAlongWidestAxis, whichever keeps threads apart (rebuild)
   /// First owner sphere of unit u (numSpheres() for u = numUnits()).
   int unitFirstSphere(int u) const {
     const int c = unitFirstClump(u);
@@ -329,6 +357,12 @@ struct World::Impl {
 
   // broad phase (broad_phase.cpp)
   void rebuildNeighbours();
+  /// Cost of a rebuild, in units of one listed pair's work in one step (the skin's model below).
+  double rebuildCost() const;
+  /// Listed pairs (sphere and wall) not in force at the last evaluation: the work a skin costs each step.
+  double idlePairs() const;
+  void adaptSkin();             ///< auto skin: picks the skin of the lists about to be built
+  bool skinShrinkPays() const;  ///< auto skin: rebuilding now with a thinner skin saves more than it costs
 
   // narrow phase and contact forces (narrow_phase.cpp)
   void computeContactForces(StepStats& stats);

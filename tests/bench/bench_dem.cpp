@@ -29,7 +29,8 @@ using dem::Vec3;
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kCell = 8.73e-3;  // lattice spacing: bounding diameter + 0.5 mm
+constexpr double kCell = 8.73e-3;     // lattice spacing: bounding diameter + 0.5 mm
+constexpr double kPeerSkin = 0.5e-3;  // m, the Verlet skin of the peer scenes (tests/bench/peers)
 
 int benchSteps() {
   const char* s = std::getenv("BENCH_STEPS");
@@ -90,15 +91,16 @@ Quat randomRotation(std::mt19937_64& rng) {
 }
 
 /// N = 1000: 10 x 10 x 10 lattice; N = 4000: 20 x 20 x 10. Open box of five planes. The clumps are numbered
-/// layer by layer (x fastest); with `order`, clump k of the world is lattice clump (*order)[k].
+/// layer by layer (x fastest); with `order`, clump k of the world is lattice clump (*order)[k]. `skin` is the
+/// Verlet skin (m): the peers' 0.5 mm by default, 0 for libdem's automatic one.
 Scene fallingScene(int n, int threads, double restitution = 1.0, double local_damping = 0.0, double dt = 2e-6,
-                   const std::vector<int>* order = nullptr) {
+                   const std::vector<int>* order = nullptr, double skin = kPeerSkin) {
   const int layers = 10;
   const int side = static_cast<int>(std::lround(std::sqrt(n / layers)));
   const double box = side * kCell;
   dem::WorldDef def;
   def.time_step = dt;
-  def.verlet_skin = 0.5e-3;
+  def.verlet_skin = skin;
   def.threads = threads;
   dem::bindThreads(threads);  // as the clumpkit commands do
   Scene scene;
@@ -171,10 +173,15 @@ void report(benchmark::State& state, const Scene& scene, int contacts) {
     state.counters["%contacts"] = 100 * t.contacts / total;
     state.counters["%reduce"] = 100 * t.reduce / total;
   }
+  state.counters["rebuilds"] = static_cast<double>(t.rebuilds);
+  state.counters["skin_mm"] = 1e3 * scene.world->verletSkin();
+  if (t.rebuilds > 0) state.counters["ns/rebuild/sphere"] = 1e9 * t.broad_phase / t.rebuilds / scene.spheres;
 }
 
+/// Falling clumps: N, threads, skin (0 the peers' 0.5 mm, 1 automatic).
 void BM_FallingClumps(benchmark::State& state) {
-  Scene scene = fallingScene(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+  Scene scene = fallingScene(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), 1.0, 0.0,
+                             2e-6, nullptr, state.range(2) == 1 ? 0.0 : kPeerSkin);
   int contacts = 0;
   for (auto _ : state) contacts = scene.world->step().contacts;
   report(state, scene, contacts);
@@ -206,7 +213,8 @@ void BM_DenseBed(benchmark::State& state) {
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
       return cache[n][static_cast<size_t>(a)].x.x() < cache[n][static_cast<size_t>(b)].x.x();
     });
-  Scene scene = fallingScene(n, static_cast<int>(state.range(1)), 1.0, 0.0, 2e-6, &order);
+  Scene scene = fallingScene(n, static_cast<int>(state.range(1)), 1.0, 0.0, 2e-6, &order,
+                             state.range(3) == 1 ? 0.0 : kPeerSkin);
   for (int c = 0; c < scene.world->numClumps(); ++c) {
     const Pose& pose = cache[n][static_cast<size_t>(order[static_cast<size_t>(c)])];
     scene.world->setPose(c, pose.x, pose.q);
@@ -228,15 +236,18 @@ void BM_FallingScaling(benchmark::State& state) {
 
 void args(benchmark::internal::Benchmark* b) {
   for (int n : {1000, 4000})
-    for (int t : {1, 2}) b->Args({n, t});
+    for (int t : {1, 2})
+      for (int skin : {0, 1}) b->Args({n, t, skin});
   b->Iterations(benchSteps())->Unit(benchmark::kMillisecond)->UseRealTime();
 }
 
-/// Dense bed: N, threads, numbering (0 layer by layer, 1 along x).
+/// Dense bed: N, threads, numbering (0 layer by layer, 1 along x), skin (0 the peers' 0.5 mm, 1 automatic).
 void bedArgs(benchmark::internal::Benchmark* b) {
   for (int n : {1000, 4000})
-    for (int t : {1, 2})
-      for (int numbering : {0, 1}) b->Args({n, t, numbering});
+    for (int t : {1, 2}) {
+      for (int numbering : {0, 1}) b->Args({n, t, numbering, 0});
+      b->Args({n, t, 1, 1});
+    }
   b->Iterations(benchSteps())->Unit(benchmark::kMillisecond)->UseRealTime();
 }
 

@@ -181,3 +181,60 @@ TEST(BroadPhase, TiltingWallsMissNoContactAndRebuildRarely) {
   EXPECT_LT(rebuilds, 0.6 * kSteps / loose_every) << rebuilds << " rebuilds";
   EXPECT_GT(rebuilds, 10);
 }
+
+namespace {
+
+/// A 5 x 5 x 5 lattice of 1 mm spheres `spacing` apart, without gravity, moving at random velocities of
+/// up to `speed` on each axis.
+dem::World sphereLattice(double spacing, double speed) {
+  dem::WorldDef def;  // verlet_skin = 0: automatic
+  def.gravity = Vec3::Zero();
+  def.time_step = 1e-5;
+  dem::World world(def);
+  dem::MaterialDef mat;
+  mat.normal_stiffness = 1e4;
+  mat.restitution = 0.9;
+  world.addMaterial(mat);
+  dem::ClumpShapeDef ball;
+  ball.spheres.push_back({Vec3::Zero(), 1e-3});
+  world.addShape(ball);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (int c = 0; c < 125; ++c) {
+    dem::ClumpDef d;
+    d.position = Vec3(c % 5, (c / 5) % 5, c / 25) * spacing;
+    d.velocity = speed * Vec3(uni(rng), uni(rng), uni(rng));
+    world.addClump(d);
+  }
+  return world;
+}
+
+}  // namespace
+
+// The automatic skin follows the motion. Spheres at rest 0.08 r apart, listed by the starting skin of
+// 0.2 r but never touching, cost work at every step and never trigger a rebuild: the skin thins to its
+// floor of 0.05 r and the idle pairs leave the list. Spheres flying about rebuild often with few idle
+// pairs: the skin thickens to its ceiling of 0.5 r, and no contact is missed on the way.
+TEST(BroadPhase, AutomaticSkinThinsAtRestAndThickensInMotion) {
+  constexpr double kRadius = 1e-3;
+  dem::World rest = sphereLattice(2.08 * kRadius, 0.0);
+  EXPECT_DOUBLE_EQ(rest.verletSkin(), 0.2 * kRadius);
+  rest.step();
+  EXPECT_EQ(rest.numNeighbourPairs(), 300);  // the lattice's nearest neighbours
+  for (int s = 0; s < 1000; ++s) ASSERT_EQ(rest.step().contacts, 0);
+  EXPECT_DOUBLE_EQ(rest.verletSkin(), 0.05 * kRadius);
+  EXPECT_EQ(rest.numNeighbourPairs(), 0);
+  EXPECT_EQ(rest.stageTimes().rebuilds, 2);  // 0.2 r to 0.1 r to 0.05 r, then nothing left to save
+  for (int c = 0; c < rest.numClumps(); ++c) ASSERT_EQ(rest.velocity(c), Vec3::Zero());
+
+  dem::World gas = sphereLattice(2.5 * kRadius, 2.0);
+  int collisions = 0;
+  for (int s = 0; s < 1000; ++s) {
+    collisions += gas.step().contacts;
+    if (s % 10 == 0) {
+      ASSERT_EQ(reported(gas), bruteForce(gas)) << "step " << s;
+    }
+  }
+  EXPECT_GT(collisions, 50);
+  EXPECT_DOUBLE_EQ(gas.verletSkin(), 0.5 * kRadius);
+}

@@ -96,6 +96,12 @@ TEST(SceneJson, AutoTimeStepAndDuration) {
   EXPECT_EQ(s.stepsFor(3e-5), 334);   // ceil
 }
 
+TEST(SceneJson, SkinIsAutomaticUnlessGiven) {
+  EXPECT_EQ(parse(baseScene()).world.verlet_skin, 0.0);  // 0: libdem's automatic skin
+  EXPECT_EQ(parse(with(baseScene(), "/verlet_skin", "auto")).world.verlet_skin, 0.0);
+  EXPECT_EQ(parse(with(baseScene(), "/verlet_skin", 2e-4)).world.verlet_skin, 2e-4);
+}
+
 struct BadField {
   const char* name;
   std::string pointer;  ///< where to put `value` ("" = use `scene` as is)
@@ -124,6 +130,9 @@ TEST(SceneJson, EveryBadFieldClassNamesItsJsonPath) {
       {"time step word", "/time_step", "fast",
        "scene.json: /time_step: must be a positive number (s) or \"auto\""},
       {"time step zero", "/time_step", 0, "scene.json: /time_step: must be a positive number"},
+      {"skin word", "/verlet_skin", "thin",
+       "scene.json: /verlet_skin: must be a positive number (m) or \"auto\""},
+      {"skin zero", "/verlet_skin", 0, "scene.json: /verlet_skin: must be a positive number"},
       {"steps fraction", "/steps", 10.5, "scene.json: /steps: must be a positive integer"},
       {"steps and duration", "/duration", 1.0, "scene.json: /duration: give either"},
       {"output every", "/output/every", 0, "scene.json: /output/every: must be a positive integer"},

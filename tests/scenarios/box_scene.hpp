@@ -22,6 +22,7 @@ struct BoxSceneOptions {
   double local_damping = 0.0;
   bool servo_lid = false;
   dem::MasticDef mastic;  ///< none by default
+  double skin = 0.3e-3;   ///< Verlet skin, m; 0 = libdem's automatic one
   unsigned seed = 42;
 };
 
@@ -30,7 +31,7 @@ inline dem::World makeBoxScene(const BoxSceneOptions& o) {
   dem::WorldDef def;
   def.time_step = o.time_step;
   def.threads = o.threads;
-  def.verlet_skin = 0.3e-3;
+  def.verlet_skin = o.skin;
   dem::World w(def);
   dem::MaterialDef mat;
   mat.normal_stiffness = 1e5;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 #include <sstream>
 
 #include "scenarios/box_scene.hpp"
@@ -76,4 +77,59 @@ TEST(Determinism, TwoThreadsFromTheStartMatchOneThread) {
     b.step();
   }
   EXPECT_EQ(stateHash(a), stateHash(b));
+}
+
+// The automatic skin changes when the lists are rebuilt and how long they are, and nothing else: the
+// trajectory, energies and wall forces equal those at a fixed skin bit for bit, with every history on
+// (friction and rolling springs, local damping, a servo lid), and again with mastic bonds.
+TEST(Determinism, AutomaticSkinChangesNoBitOfTheTrajectory) {
+  for (const bool mastic : {false, true}) {
+    BoxSceneOptions fixed = options(1, true);
+    if (mastic) {
+      fixed.mastic.model = clumpkit::dem::MasticModel::Linear;
+      fixed.mastic.gap = 2e-4;
+      fixed.mastic.normal_stiffness = 2e4;
+      fixed.mastic.shear_stiffness = 1e4;
+    }
+    BoxSceneOptions automatic = fixed;
+    automatic.skin = 0.0;
+    auto a = makeBoxScene(fixed);
+    auto b = makeBoxScene(automatic);
+    double thinnest = std::numeric_limits<double>::infinity(), thickest = 0.0;
+    int bonds = 0;
+    for (int s = 0; s < 900; ++s) {
+      a.step();
+      bonds = std::max(bonds, b.step().mastic_bonds);
+      thinnest = std::min(thinnest, b.verletSkin());
+      thickest = std::max(thickest, b.verletSkin());
+      if (s % 150 == 149) {
+        ASSERT_EQ(stateHash(a), stateHash(b)) << "step " << s << ", mastic " << mastic;
+      }
+    }
+    EXPECT_EQ(a.energy().mastic_elastic, b.energy().mastic_elastic);
+    if (mastic) {
+      EXPECT_GT(bonds, 20);
+    }
+    // The skin did move, and with it the rebuilds.
+    EXPECT_GT(thickest / thinnest, 2.0) << thinnest << " to " << thickest << " m";
+    EXPECT_NE(a.stageTimes().rebuilds, b.stageTimes().rebuilds);
+  }
+}
+
+// The box is 11 clumps wide and 3 to 4 layers thin, numbered layer by layer: in index order the two threads
+// would split it into a lower and an upper sheet that touch everywhere, so the threads take the units in
+// slabs across the box instead (StageTimes::sorted_splits). Who works where must not change a bit.
+TEST(Determinism, SlabsAcrossTheSceneOnTwoThreadsMatchOneThread) {
+  auto one = makeBoxScene(options(1, true));
+  auto two = makeBoxScene(options(2, true));
+  for (int s = 0; s < 800; ++s) {
+    one.step();
+    two.step();
+    if (s % 200 == 199) {
+      ASSERT_EQ(stateHash(one), stateHash(two)) << "step " << s;
+    }
+  }
+  EXPECT_GT(two.stageTimes().sorted_splits, 0);
+  EXPECT_LT(two.stageTimes().sorted_splits, two.stageTimes().rebuilds + 2);
+  EXPECT_EQ(one.stageTimes().sorted_splits, 0);  // one thread: nothing to split
 }

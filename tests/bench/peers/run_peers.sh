@@ -6,7 +6,7 @@
 #   tests/bench/peers/run_peers.sh [options]
 #     --sizes "1000 4000"     clump counts (default 1000 4000)
 #     --variants "falling bed"
-#     --codes "lammps liggghts yade clumpkit"
+#     --codes "lammps liggghts yade clumpkit"   (also clumpkit-auto: clumpkit with its automatic skin)
 #     --threads "1 2"         1 = serial; 2 = mpirun -np 2 (LAMMPS, LIGGGHTS), -j2 (Yade), --threads 2 (clumpkit)
 #     --steps 20000           default step count; per-code overrides by environment, most specific first:
 #                             STEPS_<code>_<variant>_<N>, STEPS_<code>_<variant>, STEPS_<code>
@@ -32,7 +32,7 @@ SEED=${SEED:-20261213}
 
 SIZES="1000 4000"
 VARIANTS="falling bed"
-CODES="lammps liggghts yade clumpkit"
+CODES="lammps liggghts yade clumpkit clumpkit-auto"
 THREADS="1 2"
 STEPS=20000
 REPS=2
@@ -84,7 +84,7 @@ version() {
     lammps) echo "lammps $(dpkg-query -W -f='${Version}' lammps 2> /dev/null)" ;;
     liggghts) echo "liggghts $(dpkg-query -W -f='${Version}' liggghts 2> /dev/null)" ;;
     yade) echo "yade $(dpkg-query -W -f='${Version}' yade 2> /dev/null)" ;;
-    clumpkit) echo "clumpkit $(git -C "$ROOT" rev-parse --short HEAD 2> /dev/null || echo unknown)" ;;
+    clumpkit | clumpkit-auto) echo "clumpkit $(git -C "$ROOT" rev-parse --short HEAD 2> /dev/null || echo unknown)" ;;
   esac
 }
 convention() {
@@ -92,7 +92,7 @@ convention() {
     lammps) echo "sum of spheres (rigid/small)" ;;
     liggghts) echo "union (given to particletemplate)" ;;
     yade) echo "sum of spheres (Yade default)" ;;
-    clumpkit) echo "union (given inline)" ;;
+    clumpkit | clumpkit-auto) echo "union (given inline)" ;;
   esac
 }
 
@@ -100,9 +100,9 @@ clumpkit_ready() {
   [ -x "$CLUMPKIT" ] && "$CLUMPKIT" run --help > /dev/null 2>&1
 }
 
-steps_for() { # code variant n
-  local v
-  for v in "STEPS_$1_$2_$3" "STEPS_$1_$2" "STEPS_$1"; do
+steps_for() { # code variant n (a code's "-" reads as "_": STEPS_clumpkit_auto)
+  local v code=${1//-/_}
+  for v in "STEPS_${code}_$2_$3" "STEPS_${code}_$2" "STEPS_${code}"; do
     if [ -n "${!v:-}" ]; then
       echo "${!v}"
       return
@@ -172,7 +172,14 @@ run_one() { # code variant n threads rep
   rdir=$OUT/runs/${variant}_N$n/${code}_t${threads}_r$rep
   rm -rf "$rdir"
   mkdir -p "$rdir"
-  for f in "$sdir/$code"/*; do ln -s "$f" "$rdir/"; done
+  local src=$code
+  [ "$code" = clumpkit-auto ] && src=clumpkit
+  for f in "$sdir/$src"/*; do ln -s "$f" "$rdir/"; done
+  if [ "$code" = clumpkit-auto ]; then # the same scene with libdem's automatic skin
+    rm "$rdir/scene.json"
+    python3 -c "import json, sys; d = json.load(open(sys.argv[1])); d.pop('verlet_skin', None); json.dump(d, open(sys.argv[2], 'w'))" \
+      "$sdir/clumpkit/scene.json" "$rdir/scene.json"
+  fi
   local spheres
   spheres=$(grep -c . "$sdir/yade/spheres.txt")
   local timev=(/usr/bin/time -v -o)
@@ -198,7 +205,7 @@ run_one() { # code variant n threads rep
       [ "$PASSIVE" = 1 ] && parallel="$parallel passive"
       cmd=("${timev[@]}" time.0.txt yade -j"$threads" -n -x scene.py)
       ;;
-    clumpkit)
+    clumpkit | clumpkit-auto)
       parallel="--threads $threads"
       if ! clumpkit_ready; then
         echo "clumpkit: not built ($CLUMPKIT run unavailable)"
@@ -219,7 +226,7 @@ run_one() { # code variant n threads rep
   case "$code" in
     lammps | liggghts) loop=$(grep -h 'Loop time of' "$rdir/out.txt" | tail -1 | awk '{print $4}') ;;
     yade) loop=$(grep -h YADE_LOOP_TIME "$rdir/out.txt" | awk '{print $2}') ;;
-    clumpkit) # its own "ran N steps in T s" line (the step loop); else the whole process
+    clumpkit | clumpkit-auto) # its own "ran N steps in T s" line (the step loop); else the whole process
       loop=$(sed -n 's/^ran [0-9]* steps in \([0-9.eE+-]*\) s.*/\1/p' "$rdir/out.txt" | tail -1)
       [ -n "$loop" ] || loop=$wall
       ;;
@@ -240,7 +247,7 @@ run_one() { # code variant n threads rep
         counted=$($MAKE count --state "$state" --code liggghts --final "$rdir/final.dump" --map "$rdir/map.txt")
         ;;
       yade) counted=$($MAKE count --state "$state" --code yade --final "$rdir/final.txt") ;;
-      clumpkit) counted=$($MAKE count --state "$state" --code clumpkit --final "$rdir/out/trajectory.csv") ;;
+      clumpkit | clumpkit-auto) counted=$($MAKE count --state "$state" --code clumpkit --final "$rdir/out/trajectory.csv") ;;
     esac || counted=""
     read -r ss sw <<< "$counted" || true
   fi
@@ -280,8 +287,8 @@ for row in csv.DictReader(open(sys.argv[1])):
         continue
     key = (row["variant"], int(row["clumps"]), row["code"], int(row["threads"]))
     groups.setdefault(key, []).append(row)
-conv = {"lammps": "sum", "liggghts": "union", "yade": "sum", "clumpkit": "union"}
-print(f"{'variant':8} {'N':>5} {'spheres':>7} {'code':9} {'thr':>3} {'steps':>6} {'loop s':>8} {'wall s':>8} "
+conv = {"lammps": "sum", "liggghts": "union", "yade": "sum", "clumpkit": "union", "clumpkit-auto": "union"}
+print(f"{'variant':8} {'N':>5} {'spheres':>7} {'code':13} {'thr':>3} {'steps':>6} {'loop s':>8} {'wall s':>8} "
       f"{'M sph-st/s':>17} {'share':>5} {'M/CPU s':>8} {'peak MB':>8} {'ss+sw contacts':>15} {'mass':5} "
       f"{'load':>5} {'reps':>4} status")
 for key in sorted(groups, key=lambda k: (k[0] != "falling", k[1], k[2], k[3])):
@@ -289,7 +296,7 @@ for key in sorted(groups, key=lambda k: (k[0] != "falling", k[1], k[2], k[3])):
     ok = [r for r in rows if r["status"] == "ok" and r["sphere_steps_per_s"]]
     if not ok:
         r = rows[-1]
-        print(f"{key[0]:8} {key[1]:>5} {r['spheres']:>7} {key[2]:9} {key[3]:>3} {r['steps']:>6} {'-':>8} {'-':>8} "
+        print(f"{key[0]:8} {key[1]:>5} {r['spheres']:>7} {key[2]:13} {key[3]:>3} {r['steps']:>6} {'-':>8} {'-':>8} "
               f"{'-':>17} {'-':>5} {'-':>8} {'-':>8} {'-':>15} {conv.get(key[2], '?'):5} {'-':>5} {len(rows):>4} "
               f"{r['status']}")
         continue
@@ -302,7 +309,7 @@ for key in sorted(groups, key=lambda k: (k[0] != "falling", k[1], k[2], k[3])):
     crate = b.get("sphere_steps_per_cpu_s") or ""
     crate = f"{float(crate) / 1e6:.2f}" if crate else "-"
     load = b.get("load1") or "-"
-    print(f"{key[0]:8} {key[1]:>5} {b['spheres']:>7} {key[2]:9} {key[3]:>3} {b['steps']:>6} "
+    print(f"{key[0]:8} {key[1]:>5} {b['spheres']:>7} {key[2]:13} {key[3]:>3} {b['steps']:>6} "
           f"{float(b['loop_s']):>8.2f} {float(b['wall_s']):>8.2f} {rate:>17} {share:>5} {crate:>8} "
           f"{b['peak_rss_mb']:>8} {contacts:>15} {conv.get(key[2], '?'):5} {load:>5} {len(rows):>4} ok")
 EOF

@@ -128,9 +128,12 @@ struct WallState {
 
 struct WorldDef {
   Vec3 gravity = Vec3(0.0, 0.0, -9.81);
-  double time_step = 0.0;          ///< s; <= 0 picks a stable step automatically (see stableTimeStep)
-  double time_step_safety = 0.2;   ///< fraction of the critical step used by "auto"
-  double verlet_skin = 0.0;        ///< m; <= 0: 0.2 x the smallest sphere radius
+  double time_step = 0.0;         ///< s; <= 0 picks a stable step automatically (see stableTimeStep)
+  double time_step_safety = 0.2;  ///< fraction of the critical step used by "auto"
+  /// Verlet skin, m. <= 0: automatic, chosen at each rebuild from the work it costs and saves, between
+  /// 0.05 and 0.5 of the smallest sphere radius (starting at 0.2). The skin changes the work done, never
+  /// the trajectory.
+  double verlet_skin = 0.0;
   double max_overlap_ratio = 0.5;  ///< a sphere overlap beyond this fraction of the radius fails the run
   int threads = 1;                 ///< OpenMP threads for the force and integration loops
 };
@@ -153,6 +156,9 @@ struct StageTimes {
   double contacts = 0.0;     ///< narrow phase and contact laws
   double reduce = 0.0;       ///< per-clump force sums, gravity, local damping, walls
   long long rebuilds = 0;    ///< neighbour-list rebuilds done
+  /// Rebuilds after which the threads took the clumps in slabs along the scene rather than by index,
+  /// because index order put many touching clumps on different threads (README, "Threads").
+  long long sorted_splits = 0;
 };
 
 struct EnergyReport {
@@ -253,6 +259,8 @@ class World {
   const StageTimes& stageTimes() const;
   /// Number of sphere-sphere neighbour pairs in the current Verlet list (within the skin).
   int numNeighbourPairs() const;
+  /// Skin of the current neighbour lists, m (before the first step, the one it will start with).
+  double verletSkin() const;
 
   /// Opaque state, defined inside the library.
   struct Impl;
