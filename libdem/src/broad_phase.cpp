@@ -21,6 +21,20 @@ inline bool owns(int i, int j, const std::vector<double>& r) {
   return r[i] > r[j] || (r[i] == r[j] && i < j);
 }
 
+/// Appends the partners that `owner` has in a saved list (sorted by owner) to out.
+inline void appendSaved(const std::vector<int>& owners, const std::vector<int>& partners, int owner,
+                        std::vector<int>& out) {
+  auto k = static_cast<size_t>(std::lower_bound(owners.begin(), owners.end(), owner) - owners.begin());
+  for (; k < owners.size() && owners[k] == owner; ++k) out.push_back(partners[k]);
+}
+
+/// Sorts out[begin, end) and drops repeats.
+inline void sortUnique(std::vector<int>& out, size_t begin) {
+  const auto first = out.begin() + static_cast<std::ptrdiff_t>(begin);
+  std::sort(first, out.end());
+  out.erase(std::unique(first, out.end()), out.end());
+}
+
 inline int cellCoord(double x, double lo, double h, int n) {
   double f = (x - lo) / h;
   if (!(f >= 0.0)) f = 0.0;  // also NaN
@@ -48,7 +62,9 @@ double World::Impl::rebuildCost() const {
 
 double World::Impl::idlePairs() const {
   const double listed = static_cast<double>(pair_i.size() + wpair_s.size());
-  const double in_use = last_stats.contacts + (any_mastic ? last_stats.mastic_bonds : 0);
+  // Bonds include touching pairs, so with mastic the larger count is the closer to the pairs in force.
+  const double in_use =
+      any_mastic ? std::max(last_stats.contacts, last_stats.mastic_bonds) : last_stats.contacts;
   return std::max(listed - in_use, 0.0);
 }
 
@@ -71,7 +87,7 @@ bool World::Impl::skinShrinkPays() const {
 // totals). Units taken in index order give each thread one block of memory; units sorted along the scene
 // interleave the threads' memory, which costs where the blocks meet (measured: falling clumps 20 % slower
 // on 2 threads), but they confine a thread to one slab, which pays when index order puts touching
-// clumps on different threads (a bed numbered layer by layer as it was poured: 1.5x faster at 4,000
+// clumps on different threads (a bed numbered layer by layer as it was poured: 1.6x faster at 4,000
 // clumps). So the sorted order is taken only where it halves the listed pairs that cross threads.
 void World::Impl::chooseUnitOrder() {
   const int nu = numUnits();
@@ -89,7 +105,10 @@ void World::Impl::chooseUnitOrder() {
     cross_index += thread_by_index[ua] != thread_by_index[ub];
     cross_sorted += thread_in_order[ua] != thread_in_order[ub];
   }
-  if (2 * cross_sorted < cross_index) {
+  // Slabs are taken when they halve the crossing pairs and kept until index order is the better one
+  // again, so that a scene near the threshold does not swap its threads' memory at every rebuild.
+  const bool sorted = split.ordered() ? cross_sorted <= cross_index : 2 * cross_sorted < cross_index;
+  if (sorted) {
     split.setOrder(std::move(along));
     ++times.sorted_splits;
   } else {
@@ -255,19 +274,25 @@ void World::Impl::rebuildNeighbours() {
             if ((sph_pos[j] - xi).squaredNorm() < cut * cut) out.push_back(j);
           }
         }
-      std::sort(out.begin() + static_cast<std::ptrdiff_t>(begin), out.end());
+      // Pairs in force at the last evaluation stay listed even when they moved apart past the skin in one
+      // step, so that the narrow phase ends them as usual (a spring's released energy, a bond's loss) and
+      // in pair order: the energy totals too are then the same with any skin.
+      appendSaved(old_i, old_j, i, out);
+      if (any_mastic) appendSaved(old_bi, old_bj, i, out);
+      sortUnique(out, begin);
       owner_start[static_cast<size_t>(i) + 1] = static_cast<int>(out.size() - begin);
-      int nwall = 0;
+      const size_t wbegin = wout.size();
       for (int w = 0; w < nw; ++w) {
         double gap;
         Vec3 u;
         wallGap(walls[static_cast<size_t>(w)], xi, gap, u);
-        if (gap < ri + skin) {
-          wout.push_back(w);
-          ++nwall;
-        }
+        if (gap < ri + skin) wout.push_back(w);
       }
-      wall_start[static_cast<size_t>(i) + 1] = nwall;
+      if (!old_ws.empty()) {
+        appendSaved(old_ws, old_ww, i, wout);
+        sortUnique(wout, wbegin);
+      }
+      wall_start[static_cast<size_t>(i) + 1] = static_cast<int>(wout.size() - wbegin);
     }
   };
   int used_threads = 1;

@@ -387,7 +387,8 @@ void World::Impl::computeContactForces(StepStats& stats) {
 }
 
 void World::Impl::reduceClump(int c) {
-  Vec3 f = mass[c] * def.gravity;
+  // + 0: a -0 component of gravity would otherwise keep its sign only while no idle pair is listed.
+  Vec3 f = mass[c] * def.gravity + Vec3::Zero();
   Vec3 t = Vec3::Zero();
   if (!ext_force.empty()) {
     f += ext_force[c];

@@ -272,7 +272,10 @@ RunResult runScene(const Scene& scene, const RunOptions& options) {
         " thread(s)");
   if (steps > 0.0)
     log("neighbour lists: " + std::to_string(world.stageTimes().rebuilds) + " rebuilds, skin " +
-        number(world.verletSkin()) + " m" + (scene.world.verlet_skin > 0.0 ? "" : " (automatic)"));
+        number(world.verletSkin()) + " m" + (scene.world.verlet_skin > 0.0 ? "" : " (automatic)") +
+        (world.stageTimes().sorted_splits > 0
+             ? ", threads in slabs after " + std::to_string(world.stageTimes().sorted_splits) + " of them"
+             : ""));
   return result;
 }
 

@@ -586,8 +586,10 @@ Scene parseScene(const std::string& json_text, const std::string& file, const st
       if (v->get<std::string>() != "auto")
         r.fail("/verlet_skin", "must be a positive number (m) or \"auto\"");
       scene.world.verlet_skin = 0.0;
+    } else if (!v->is_number() || !(v->get<double>() > 0.0) || !std::isfinite(v->get<double>())) {
+      r.fail("/verlet_skin", "must be a positive number (m) or \"auto\"");
     } else {
-      scene.world.verlet_skin = r.positive(*v, "/verlet_skin");
+      scene.world.verlet_skin = v->get<double>();
     }
   }
   if (const json* v = r.find(doc, "max_overlap_ratio")) {

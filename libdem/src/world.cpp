@@ -458,6 +458,7 @@ void World::Impl::prepare() {
          shape_body, shape_radius);
   prepared = true;
   updateSpheres();
+  last_rebuild_step = step;  // a fresh start: the old lists say nothing about the new skin
   rebuildNeighbours();
   // The initial evaluation only provides the forces for the first half kick: it dissipates nothing.
   const double keep_damping = dissipated_damping, keep_friction = dissipated_friction;

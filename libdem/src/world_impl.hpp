@@ -147,7 +147,8 @@ struct Rotor {
 };
 
 /// Splits a step's per-clump loops among the threads: thread t takes one contiguous range of clump units
-/// (kClumpUnit clumps each) in the drift, the contact loop (by owner sphere) and the force sums alike, so
+/// (kClumpUnit clumps each), or of the units in the order set by setOrder (slabs across the scene,
+/// chooseUnitOrder), in the drift, the contact loop (by owner sphere) and the force sums alike, so
 /// a clump's data stays in one core's cache through the step and only clumps that touch across the
 /// boundary cross between cores. The ranges are sized from how fast each thread got through its range in
 /// the earlier steps. The two cores of the CI machine's VM run at speeds that differ by up to a third and
@@ -164,7 +165,12 @@ class ThreadSplit {
   void learn();
   /// The order in which the threads take the units (a permutation of [0, units)): thread 0 the first
   /// share, and so on. Without one, or when the count no longer matches, in index order.
-  void setOrder(std::vector<int> order) { order_ = std::move(order); }
+  void setOrder(std::vector<int> order) {
+    // Each thread's rate was learnt on other memory: start again from an even split.
+    if (order.empty() != order_.empty()) share_.clear();
+    order_ = std::move(order);
+  }
+  bool ordered() const { return !order_.empty(); }
 
  private:
   void plan(int units, int threads);

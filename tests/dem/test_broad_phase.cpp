@@ -75,7 +75,7 @@ TEST(BroadPhase, FindsEveryOverlapWithTenToOneSizes) {
   }
   EXPECT_GE(most, 4u);
   EXPECT_GT(rebuilds, 2);
-  EXPECT_LT(rebuilds, 2000);  // the skin saves rebuilds (3 m/s, 0.1 mm skin)
+  EXPECT_LT(rebuilds, 2000);  // the skin saves rebuilds (3 m/s, the automatic skin)
   EXPECT_GE(world.numNeighbourPairs(), static_cast<int>(reported(world).size()));
 }
 
@@ -231,10 +231,93 @@ TEST(BroadPhase, AutomaticSkinThinsAtRestAndThickensInMotion) {
   int collisions = 0;
   for (int s = 0; s < 1000; ++s) {
     collisions += gas.step().contacts;
-    if (s % 10 == 0) {
-      ASSERT_EQ(reported(gas), bruteForce(gas)) << "step " << s;
-    }
+    ASSERT_EQ(reported(gas), bruteForce(gas)) << "step " << s;
   }
   EXPECT_GT(collisions, 50);
   EXPECT_DOUBLE_EQ(gas.verletSkin(), 0.5 * kRadius);
+}
+
+// Contacts coming and going while the skin thins: the spheres of a lattice fall under gravity into a box
+// and settle (heavily damped), and every contact is found as the skin shrinks well below its start.
+TEST(BroadPhase, AutomaticSkinMissesNoContactWhileABedSettles) {
+  constexpr double kRadius = 1e-3;
+  dem::WorldDef def;
+  def.time_step = 5e-6;
+  dem::World world(def);
+  dem::MaterialDef mat;
+  mat.normal_stiffness = 1e4;
+  mat.tangential_stiffness = 5e3;
+  mat.friction = 0.5;
+  mat.restitution = 0.2;
+  mat.local_damping = 0.5;
+  world.addMaterial(mat);
+  dem::ClumpShapeDef ball;
+  ball.spheres.push_back({Vec3::Zero(), kRadius});
+  world.addShape(ball);
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (int c = 0; c < 125; ++c) {
+    dem::ClumpDef d;
+    d.position = Vec3(1.0 + c % 5, 1.0 + (c / 5) % 5, 1.0 + c / 25) * 2.4 * kRadius +
+                 0.1 * kRadius * Vec3(uni(rng), uni(rng), uni(rng));
+    world.addClump(d);
+  }
+  const double side = 6 * 2.4 * kRadius;
+  for (const auto& [p, n] : std::vector<std::pair<Vec3, Vec3>>{{Vec3::Zero(), Vec3::UnitX()},
+                                                               {Vec3(side, 0, 0), -Vec3::UnitX()},
+                                                               {Vec3::Zero(), Vec3::UnitY()},
+                                                               {Vec3(0, side, 0), -Vec3::UnitY()},
+                                                               {Vec3::Zero(), Vec3::UnitZ()}}) {
+    dem::WallDef wall;
+    wall.point = p;
+    wall.normal = n;
+    world.addWall(wall);
+  }
+  double thinnest = 1.0;
+  size_t most = 0;
+  for (int s = 0; s < 24000; ++s) {
+    world.step();
+    thinnest = std::min(thinnest, world.verletSkin());
+    if (s % 4 != 0) continue;  // a contact lasts ~60 steps here
+    const auto expected = bruteForce(world);
+    ASSERT_EQ(reported(world), expected) << "step " << s;
+    most = std::max(most, expected.size());
+  }
+  EXPECT_GT(most, 100u) << "thinnest skin " << thinnest;
+  EXPECT_LT(thinnest, 0.15 * kRadius) << most << " contacts at most";
+}
+
+// Two spheres sliding past each other in contact fly apart by more than a thin skin in one step, so the
+// rebuild that follows finds them out of reach. The pair must stay listed for that step all the same, so
+// that its friction spring is released and counted as with a thick skin, bit for bit.
+TEST(BroadPhase, AContactThatJumpsPastTheSkinStillReleasesItsSpring) {
+  auto run = [](double skin) {
+    dem::WorldDef def;
+    def.gravity = Vec3::Zero();
+    def.time_step = 1e-6;
+    def.verlet_skin = skin;
+    dem::World world(def);
+    dem::MaterialDef mat;
+    mat.normal_stiffness = 1e5;
+    mat.tangential_stiffness = 5e4;
+    mat.friction = 0.5;
+    mat.restitution = 1.0;
+    world.addMaterial(mat);
+    dem::ClumpShapeDef ball;
+    ball.spheres.push_back({Vec3::Zero(), 1e-3});
+    world.addShape(ball);
+    dem::ClumpDef a, b;
+    a.position = Vec3(-1e-3 + 0.5e-6, 0, 0);  // 1 um of overlap
+    a.velocity = Vec3(-2.0, 0.5, 0);          // apart by 4 um per step, sliding at 1 m/s
+    b.position = Vec3(1e-3 - 0.5e-6, 0, 0);
+    b.velocity = Vec3(2.0, -0.5, 0);
+    world.addClump(a);
+    world.addClump(b);
+    for (int s = 0; s < 3; ++s) world.step();
+    EXPECT_TRUE(world.contacts().empty());
+    return world.energy().dissipated_friction;
+  };
+  const double thick = run(1e-3), thin = run(1e-6);
+  EXPECT_GT(thick, 0.0);  // the spring loaded at t = 0 is released when the spheres part
+  EXPECT_EQ(thin, thick);
 }

@@ -68,6 +68,17 @@ TEST(Checkpoint, ContinuesBitForBitWithRollingLocalDampingAndServo) {
   roundTrip(o, 500);
 }
 
+// A restart begins a new rebuild schedule with the automatic skin (it starts again at 0.2 r); that must
+// not change a bit either, energies included.
+TEST(Checkpoint, ContinuesBitForBitWithTheAutomaticSkin) {
+  BoxSceneOptions o;
+  o.clumps = 100;
+  o.time_step = 5e-6;
+  o.rolling = 0.1;
+  o.skin = 0.0;
+  roundTrip(o, 500);
+}
+
 TEST(Checkpoint, RejectsDamagedOrMismatchedFiles) {
   BoxSceneOptions o;
   o.clumps = 20;

@@ -262,7 +262,8 @@ clumpkit::test::BoxSceneOptions masticBox(int threads) {
 }  // namespace
 
 TEST(Mastic, CheckpointContinuesBitForBit) {
-  const auto o = masticBox(1);
+  auto o = masticBox(1);
+  o.skin = 0.0;  // automatic: the restart's new rebuild schedule must not change the bond energies
   const int n = 400;
   dem::World straight = clumpkit::test::makeBoxScene(o);
   for (int s = 0; s < 2 * n; ++s) straight.step();

@@ -132,7 +132,7 @@ TEST(SceneJson, EveryBadFieldClassNamesItsJsonPath) {
       {"time step zero", "/time_step", 0, "scene.json: /time_step: must be a positive number"},
       {"skin word", "/verlet_skin", "thin",
        "scene.json: /verlet_skin: must be a positive number (m) or \"auto\""},
-      {"skin zero", "/verlet_skin", 0, "scene.json: /verlet_skin: must be a positive number"},
+      {"skin zero", "/verlet_skin", 0, "scene.json: /verlet_skin: must be a positive number (m) or \"auto\""},
       {"steps fraction", "/steps", 10.5, "scene.json: /steps: must be a positive integer"},
       {"steps and duration", "/duration", 1.0, "scene.json: /duration: give either"},
       {"output every", "/output/every", 0, "scene.json: /output/every: must be a positive integer"},

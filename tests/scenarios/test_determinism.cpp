@@ -93,6 +93,7 @@ TEST(Determinism, AutomaticSkinChangesNoBitOfTheTrajectory) {
     }
     BoxSceneOptions automatic = fixed;
     automatic.skin = 0.0;
+    automatic.threads = mastic ? 1 : 2;  // and on two threads
     auto a = makeBoxScene(fixed);
     auto b = makeBoxScene(automatic);
     double thinnest = std::numeric_limits<double>::infinity(), thickest = 0.0;
@@ -110,7 +111,9 @@ TEST(Determinism, AutomaticSkinChangesNoBitOfTheTrajectory) {
     if (mastic) {
       EXPECT_GT(bonds, 20);
     }
-    // The skin did move, and with it the rebuilds.
+    // The skin did move, to either side of the fixed one, and with it the rebuilds.
+    EXPECT_LT(thinnest, 0.3e-3);
+    EXPECT_GT(thickest, 0.3e-3);
     EXPECT_GT(thickest / thinnest, 2.0) << thinnest << " to " << thickest << " m";
     EXPECT_NE(a.stageTimes().rebuilds, b.stageTimes().rebuilds);
   }

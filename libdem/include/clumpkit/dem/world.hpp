@@ -156,8 +156,9 @@ struct StageTimes {
   double contacts = 0.0;     ///< narrow phase and contact laws
   double reduce = 0.0;       ///< per-clump force sums, gravity, local damping, walls
   long long rebuilds = 0;    ///< neighbour-list rebuilds done
-  /// Rebuilds after which the threads took the clumps in slabs along the scene rather than by index,
-  /// because index order put many touching clumps on different threads (README, "Threads").
+  /// Neighbour-list builds (the first one and those after a restart included) after which the threads
+  /// took the clumps in slabs across the scene rather than by index, because index order put many
+  /// touching clumps on different threads (README, "Threads").
   long long sorted_splits = 0;
 };
 
