@@ -184,6 +184,14 @@ TEST(BroadPhase, TiltingWallsMissNoContactAndRebuildRarely) {
 
 namespace {
 
+/// Adds the material and one shape, a single sphere of 1 mm: the worlds of the skin tests below.
+void addMaterialAndBall(dem::World& world, const dem::MaterialDef& mat) {
+  world.addMaterial(mat);
+  dem::ClumpShapeDef ball;
+  ball.spheres.push_back({Vec3::Zero(), 1e-3});
+  world.addShape(ball);
+}
+
 /// A 5 x 5 x 5 lattice of 1 mm spheres `spacing` apart, without gravity, moving at random velocities of
 /// up to `speed` on each axis.
 dem::World sphereLattice(double spacing, double speed) {
@@ -194,10 +202,7 @@ dem::World sphereLattice(double spacing, double speed) {
   dem::MaterialDef mat;
   mat.normal_stiffness = 1e4;
   mat.restitution = 0.9;
-  world.addMaterial(mat);
-  dem::ClumpShapeDef ball;
-  ball.spheres.push_back({Vec3::Zero(), 1e-3});
-  world.addShape(ball);
+  addMaterialAndBall(world, mat);
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
   for (int c = 0; c < 125; ++c) {
@@ -250,10 +255,7 @@ TEST(BroadPhase, AutomaticSkinMissesNoContactWhileABedSettles) {
   mat.friction = 0.5;
   mat.restitution = 0.2;
   mat.local_damping = 0.5;
-  world.addMaterial(mat);
-  dem::ClumpShapeDef ball;
-  ball.spheres.push_back({Vec3::Zero(), kRadius});
-  world.addShape(ball);
+  addMaterialAndBall(world, mat);
   std::mt19937 rng(2);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
   for (int c = 0; c < 125; ++c) {
@@ -302,10 +304,7 @@ TEST(BroadPhase, AContactThatJumpsPastTheSkinStillReleasesItsSpring) {
     mat.tangential_stiffness = 5e4;
     mat.friction = 0.5;
     mat.restitution = 1.0;
-    world.addMaterial(mat);
-    dem::ClumpShapeDef ball;
-    ball.spheres.push_back({Vec3::Zero(), 1e-3});
-    world.addShape(ball);
+    addMaterialAndBall(world, mat);
     dem::ClumpDef a, b;
     a.position = Vec3(-1e-3 + 0.5e-6, 0, 0);  // 1 um of overlap
     a.velocity = Vec3(-2.0, 0.5, 0);          // apart by 4 um per step, sliding at 1 m/s
