@@ -92,18 +92,16 @@ bool World::Impl::skinShrinkPays() const {
 void World::Impl::chooseUnitOrder() {
   const int nu = numUnits();
   std::vector<int> along = unitsAlongWidestAxis();
-  std::vector<int> thread_in_order(static_cast<size_t>(nu)), thread_by_index(static_cast<size_t>(nu));
-  for (int p = 0; p < nu; ++p) {
-    const int t = static_cast<int>(static_cast<long long>(p) * threads / nu);  // an even split
-    thread_by_index[static_cast<size_t>(p)] = t;
-    thread_in_order[static_cast<size_t>(along[static_cast<size_t>(p)])] = t;
-  }
+  // Thread of the unit at position p of a take order, for an even split.
+  auto threadAt = [&](int p) { return static_cast<int>(static_cast<long long>(p) * threads / nu); };
+  std::vector<int> thread_in_order(static_cast<size_t>(nu));
+  for (int p = 0; p < nu; ++p)
+    thread_in_order[static_cast<size_t>(along[static_cast<size_t>(p)])] = threadAt(p);
   long long cross_index = 0, cross_sorted = 0;
   for (size_t p = 0; p < pair_i.size(); ++p) {
-    const auto ua = static_cast<size_t>(sph_clump[pair_i[p]] / kClumpUnit);
-    const auto ub = static_cast<size_t>(sph_clump[pair_j[p]] / kClumpUnit);
-    cross_index += thread_by_index[ua] != thread_by_index[ub];
-    cross_sorted += thread_in_order[ua] != thread_in_order[ub];
+    const int ua = sph_clump[pair_i[p]] / kClumpUnit, ub = sph_clump[pair_j[p]] / kClumpUnit;
+    cross_index += threadAt(ua) != threadAt(ub);
+    cross_sorted += thread_in_order[static_cast<size_t>(ua)] != thread_in_order[static_cast<size_t>(ub)];
   }
   // Slabs are taken when they halve the crossing pairs and kept until index order is the better one
   // again, so that a scene near the threshold does not swap its threads' memory at every rebuild.

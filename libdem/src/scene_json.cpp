@@ -92,6 +92,14 @@ class Reader {
     return value.get<double>();
   }
 
+  /// A positive number, or "auto" (returned as 0); `unit` names the number's unit in the message.
+  double positiveOrAuto(const json& value, const std::string& pointer, const std::string& unit) const {
+    if (value.is_string() && value.get<std::string>() == "auto") return 0.0;
+    if (!value.is_number() || !(value.get<double>() > 0.0) || !std::isfinite(value.get<double>()))
+      fail(pointer, "must be a positive number (" + unit + ") or \"auto\"");
+    return value.get<double>();
+  }
+
   double nonNegative(const json& value, const std::string& pointer) const {
     if (!value.is_number() || !(value.get<double>() >= 0.0) || !std::isfinite(value.get<double>()))
       fail(pointer, "must be a non-negative number");
@@ -556,15 +564,7 @@ Scene parseScene(const std::string& json_text, const std::string& file, const st
   if (const json* d = r.find(doc, "description")) r.string(*d, "/description");
   if (const json* g = r.find(doc, "gravity")) scene.world.gravity = r.vec3(*g, "/gravity");
 
-  const json& dt = r.require(doc, "", "time_step");
-  if (dt.is_string()) {
-    if (dt.get<std::string>() != "auto") r.fail("/time_step", "must be a positive number (s) or \"auto\"");
-    scene.world.time_step = 0.0;
-  } else {
-    if (!dt.is_number() || !(dt.get<double>() > 0.0))
-      r.fail("/time_step", "must be a positive number (s) or \"auto\"");
-    scene.world.time_step = dt.get<double>();
-  }
+  scene.world.time_step = r.positiveOrAuto(r.require(doc, "", "time_step"), "/time_step", "s");
   const json* steps = r.find(doc, "steps");
   const json* duration = r.find(doc, "duration");
   if (steps && duration) r.fail("/duration", "give either \"steps\" or \"duration\", not both");
@@ -581,17 +581,8 @@ Scene parseScene(const std::string& json_text, const std::string& file, const st
     scene.world.time_step_safety = r.positive(*v, "/time_step_safety");
     if (scene.world.time_step_safety > 1.0) r.fail("/time_step_safety", "must be in (0, 1]");
   }
-  if (const json* v = r.find(doc, "verlet_skin")) {
-    if (v->is_string()) {
-      if (v->get<std::string>() != "auto")
-        r.fail("/verlet_skin", "must be a positive number (m) or \"auto\"");
-      scene.world.verlet_skin = 0.0;
-    } else if (!v->is_number() || !(v->get<double>() > 0.0) || !std::isfinite(v->get<double>())) {
-      r.fail("/verlet_skin", "must be a positive number (m) or \"auto\"");
-    } else {
-      scene.world.verlet_skin = v->get<double>();
-    }
-  }
+  if (const json* v = r.find(doc, "verlet_skin"))
+    scene.world.verlet_skin = r.positiveOrAuto(*v, "/verlet_skin", "m");
   if (const json* v = r.find(doc, "max_overlap_ratio")) {
     scene.world.max_overlap_ratio = r.positive(*v, "/max_overlap_ratio");
     if (scene.world.max_overlap_ratio > 1.0) r.fail("/max_overlap_ratio", "must be in (0, 1]");
