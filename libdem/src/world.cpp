@@ -463,9 +463,19 @@ void World::Impl::prepare() {
   // The initial evaluation only provides the forces for the first half kick: it dissipates nothing.
   const double keep_damping = dissipated_damping, keep_friction = dissipated_friction;
   const double keep_mastic = dissipated_mastic;
-  // Nor does it age the mastic bonds: their state at t = 0 stays as given, so preparing twice is harmless.
+  // Nor does it age the contact springs or the mastic bonds: their state at t = 0 stays as given, so the
+  // first step carries them over one step, not two, and preparing twice at t = 0 is harmless.
   std::vector<MasticState> keep_bonds;
   if (any_mastic) keep_bonds = pair_mastic;
+  std::vector<Vec3> keep_shear, keep_wshear, keep_roll, keep_wroll;
+  if (any_friction) {
+    keep_shear = pair_shear;
+    keep_wshear = wpair_shear;
+  }
+  if (any_rolling) {
+    keep_roll = pair_roll;
+    keep_wroll = wpair_roll;
+  }
   std::vector<double> keep_work;
   for (const auto& w : walls) keep_work.push_back(w.work);
   StepStats unused;
@@ -475,6 +485,14 @@ void World::Impl::prepare() {
   dissipated_friction = keep_friction;
   dissipated_mastic = keep_mastic;
   if (any_mastic) pair_mastic = std::move(keep_bonds);
+  if (any_friction) {
+    pair_shear = std::move(keep_shear);
+    wpair_shear = std::move(keep_wshear);
+  }
+  if (any_rolling) {
+    pair_roll = std::move(keep_roll);
+    wpair_roll = std::move(keep_wroll);
+  }
   for (size_t w = 0; w < walls.size(); ++w) walls[w].work = keep_work[w];
 }
 

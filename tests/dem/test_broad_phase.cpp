@@ -306,9 +306,9 @@ TEST(BroadPhase, AContactThatJumpsPastTheSkinStillReleasesItsSpring) {
     mat.restitution = 1.0;
     addMaterialAndBall(world, mat);
     dem::ClumpDef a, b;
-    a.position = Vec3(-1e-3 + 0.5e-6, 0, 0);  // 1 um of overlap
-    a.velocity = Vec3(-2.0, 0.5, 0);          // apart by 4 um per step, sliding at 1 m/s
-    b.position = Vec3(1e-3 - 0.5e-6, 0, 0);
+    a.position = Vec3(-1e-3 + 3e-6, 0, 0);  // 6 um of overlap: 2 um after the first step, apart after two
+    a.velocity = Vec3(-2.0, 0.5, 0);        // apart by 4 um per step, sliding at 1 m/s
+    b.position = Vec3(1e-3 - 3e-6, 0, 0);
     b.velocity = Vec3(2.0, -0.5, 0);
     world.addClump(a);
     world.addClump(b);
@@ -317,6 +317,6 @@ TEST(BroadPhase, AContactThatJumpsPastTheSkinStillReleasesItsSpring) {
     return world.energy().dissipated_friction;
   };
   const double thick = run(1e-3), thin = run(1e-6);
-  EXPECT_GT(thick, 0.0);  // the spring loaded at t = 0 is released when the spheres part
+  EXPECT_GT(thick, 0.0);  // the spring loaded in the first step is released when the spheres part
   EXPECT_EQ(thin, thick);
 }

@@ -89,6 +89,36 @@ TEST(LinearContact, StaticForcesAreSpringTimesOverlap) {
   EXPECT_NEAR(contacts[0].point.x(), kR - overlap / 2, 1e-15);
 }
 
+// The force evaluation at t = 0 only gives the first half kick its forces: it must not stretch the
+// tangential spring, or a contact that exists at the start carries two steps of slip after its first step.
+// Preparing twice at t = 0 (a query, then a change of velocity) must not either.
+TEST(Friction, FirstStepStretchesTheSpringByOneStep) {
+  const double dt = 1e-6, overlap = 1e-4, slide = 1e-3;  // s, m, m/s
+  const double kt = material(1.0).tangential_stiffness;
+  auto tangential = [&](bool query_first) {
+    Rig rig(material(1.0, 0.5), Vec3::Zero(), dt);
+    rig.add(Vec3::Zero());
+    const dem::ClumpId moving = rig.add(Vec3(2 * kR - overlap, 0, 0));
+    if (query_first) {
+      EXPECT_NEAR(rig.world.force(0).x(), -1e5 * overlap, 1e-9);       // prepared once
+      rig.world.setVelocity(moving, Vec3(0, slide, 0), Vec3::Zero());  // and again at the first step
+    } else {
+      rig.world.setVelocity(moving, Vec3(0, slide, 0), Vec3::Zero());
+    }
+    rig.world.step();
+    const auto contacts = rig.world.contacts();
+    EXPECT_EQ(contacts.size(), 1u);
+    if (contacts.empty()) return 0.0;
+    const auto& c = contacts[0];
+    const Vec3 n = (rig.world.spherePosition(c.sphere_b) - rig.world.spherePosition(c.sphere_a)).normalized();
+    return (c.force - c.force.dot(n) * n).norm();
+  };
+  const double once = tangential(false);
+  // One step of sliding at ~1e-3 m/s: the half kicks change the sliding speed by ~1e-6 of itself.
+  EXPECT_NEAR(once, kt * dt * slide, 1e-4 * kt * dt * slide);
+  EXPECT_EQ(tangential(true), once);
+}
+
 TEST(HertzContact, StaticForceFollowsHertz) {
   Rig rig(material(0.5, 0.0, dem::ContactLaw::Hertz));
   const double overlap = 2e-5;
