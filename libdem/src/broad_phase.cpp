@@ -237,14 +237,17 @@ void World::Impl::rebuildNeighbours() {
     for (int s = 0; s < ns; ++s) cell_items[static_cast<size_t>(cursor[sphere_cell[s]]++)] = s;
   }
 
-  // Owned neighbours of each sphere, then walls; threads take contiguous sphere ranges and their
-  // buffers are joined in order.
+  // Owned neighbours of each sphere, then walls, in chunks of consecutive spheres whose buffers are joined
+  // in order. With threads, many more chunks than threads, taken as each thread gets free: the spheres
+  // at the bottom of a pour have more neighbours and walls than those above, and two equal halves by
+  // index left one thread waiting (a scan that gained 1.68x from a second thread, RESULTS.md).
   owner_start.assign(static_cast<size_t>(ns) + 1, 0);
   wall_start.assign(static_cast<size_t>(ns) + 1, 0);
   const int nw = static_cast<int>(walls.size());
   const int nthreads = std::max(1, threads);
-  thread_pairs.resize(static_cast<size_t>(nthreads));
-  thread_wpairs.resize(static_cast<size_t>(nthreads));
+  const int nchunks = nthreads > 1 ? std::max(1, std::min(ns / 64, 16 * nthreads)) : 1;
+  thread_pairs.resize(static_cast<size_t>(nchunks));
+  thread_wpairs.resize(static_cast<size_t>(nchunks));
   auto scan = [&](int t, int nt) {
     auto& out = thread_pairs[static_cast<size_t>(t)];
     auto& wout = thread_wpairs[static_cast<size_t>(t)];
@@ -293,16 +296,11 @@ void World::Impl::rebuildNeighbours() {
       wall_start[static_cast<size_t>(i) + 1] = static_cast<int>(wout.size() - wbegin);
     }
   };
-  int used_threads = 1;
-  if (nthreads <= 1) {
+  if (nchunks <= 1) {
     scan(0, 1);
   } else {
-#pragma omp parallel num_threads(nthreads)
-    {
-#pragma omp single
-      used_threads = omp_get_num_threads();
-      scan(omp_get_thread_num(), omp_get_num_threads());
-    }
+#pragma omp parallel for num_threads(nthreads) schedule(dynamic, 1)
+    for (int c = 0; c < nchunks; ++c) scan(c, nchunks);
   }
   for (int s = 0; s < ns; ++s) {
     owner_start[s + 1] += owner_start[s];
@@ -316,7 +314,7 @@ void World::Impl::rebuildNeighbours() {
   resizeTight(wpair_w, static_cast<size_t>(nwp));
   {
     size_t at = 0, wat = 0;
-    for (int t = 0; t < used_threads; ++t) {
+    for (int t = 0; t < nchunks; ++t) {
       const auto& in = thread_pairs[static_cast<size_t>(t)];
       std::copy(in.begin(), in.end(), pair_j.begin() + static_cast<std::ptrdiff_t>(at));
       at += in.size();
