@@ -246,15 +246,15 @@ void World::Impl::rebuildNeighbours() {
   const int nw = static_cast<int>(walls.size());
   const int nthreads = std::max(1, threads);
   const int nchunks = nthreads > 1 ? std::max(1, std::min(ns / 64, 16 * nthreads)) : 1;
-  thread_pairs.resize(static_cast<size_t>(nchunks));
-  thread_wpairs.resize(static_cast<size_t>(nchunks));
-  auto scan = [&](int t, int nt) {
-    auto& out = thread_pairs[static_cast<size_t>(t)];
-    auto& wout = thread_wpairs[static_cast<size_t>(t)];
+  chunk_pairs.resize(static_cast<size_t>(nchunks));
+  chunk_wpairs.resize(static_cast<size_t>(nchunks));
+  auto scan = [&](int chunk) {
+    auto& out = chunk_pairs[static_cast<size_t>(chunk)];
+    auto& wout = chunk_wpairs[static_cast<size_t>(chunk)];
     out.clear();
     wout.clear();
-    const int s0 = static_cast<int>(static_cast<long long>(ns) * t / nt);
-    const int s1 = static_cast<int>(static_cast<long long>(ns) * (t + 1) / nt);
+    const int s0 = static_cast<int>(static_cast<long long>(ns) * chunk / nchunks);
+    const int s1 = static_cast<int>(static_cast<long long>(ns) * (chunk + 1) / nchunks);
     for (int i = s0; i < s1; ++i) {
       const Vec3 xi = sph_pos[i];
       const double ri = sph_rad[i];
@@ -297,10 +297,10 @@ void World::Impl::rebuildNeighbours() {
     }
   };
   if (nchunks <= 1) {
-    scan(0, 1);
+    scan(0);
   } else {
 #pragma omp parallel for num_threads(nthreads) schedule(dynamic, 1)
-    for (int c = 0; c < nchunks; ++c) scan(c, nchunks);
+    for (int c = 0; c < nchunks; ++c) scan(c);
   }
   for (int s = 0; s < ns; ++s) {
     owner_start[s + 1] += owner_start[s];
@@ -314,16 +314,16 @@ void World::Impl::rebuildNeighbours() {
   resizeTight(wpair_w, static_cast<size_t>(nwp));
   {
     size_t at = 0, wat = 0;
-    for (int t = 0; t < nchunks; ++t) {
-      const auto& in = thread_pairs[static_cast<size_t>(t)];
+    for (int c = 0; c < nchunks; ++c) {
+      const auto& in = chunk_pairs[static_cast<size_t>(c)];
       std::copy(in.begin(), in.end(), pair_j.begin() + static_cast<std::ptrdiff_t>(at));
       at += in.size();
-      const auto& win = thread_wpairs[static_cast<size_t>(t)];
+      const auto& win = chunk_wpairs[static_cast<size_t>(c)];
       std::copy(win.begin(), win.end(), wpair_w.begin() + static_cast<std::ptrdiff_t>(wat));
       wat += win.size();
       // Kept for the next rebuild, without the spare half that push_back's doubling may leave.
-      resizeTight(thread_pairs[static_cast<size_t>(t)], in.size());
-      resizeTight(thread_wpairs[static_cast<size_t>(t)], win.size());
+      resizeTight(chunk_pairs[static_cast<size_t>(c)], in.size());
+      resizeTight(chunk_wpairs[static_cast<size_t>(c)], win.size());
     }
   }
   for (int s = 0; s < ns; ++s) {

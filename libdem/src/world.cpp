@@ -465,17 +465,10 @@ void World::Impl::prepare() {
   const double keep_mastic = dissipated_mastic;
   // Nor does it age the contact springs or the mastic bonds: their state at t = 0 stays as given, so the
   // first step carries them over one step, not two, and preparing twice at t = 0 is harmless.
-  std::vector<MasticState> keep_bonds;
-  if (any_mastic) keep_bonds = pair_mastic;
-  std::vector<Vec3> keep_shear, keep_wshear, keep_roll, keep_wroll;
-  if (any_friction) {
-    keep_shear = pair_shear;
-    keep_wshear = wpair_shear;
-  }
-  if (any_rolling) {
-    keep_roll = pair_roll;
-    keep_wroll = wpair_roll;
-  }
+  // (Each history is empty when its feature is off, so keeping it costs nothing then.)
+  std::vector<MasticState> keep_bonds = pair_mastic;
+  std::vector<Vec3> keep_shear = pair_shear, keep_wshear = wpair_shear;
+  std::vector<Vec3> keep_roll = pair_roll, keep_wroll = wpair_roll;
   std::vector<double> keep_work;
   for (const auto& w : walls) keep_work.push_back(w.work);
   StepStats unused;
@@ -484,15 +477,11 @@ void World::Impl::prepare() {
   dissipated_damping = keep_damping;
   dissipated_friction = keep_friction;
   dissipated_mastic = keep_mastic;
-  if (any_mastic) pair_mastic = std::move(keep_bonds);
-  if (any_friction) {
-    pair_shear = std::move(keep_shear);
-    wpair_shear = std::move(keep_wshear);
-  }
-  if (any_rolling) {
-    pair_roll = std::move(keep_roll);
-    wpair_roll = std::move(keep_wroll);
-  }
+  pair_mastic = std::move(keep_bonds);
+  pair_shear = std::move(keep_shear);
+  wpair_shear = std::move(keep_wshear);
+  pair_roll = std::move(keep_roll);
+  wpair_roll = std::move(keep_wroll);
   for (size_t w = 0; w < walls.size(); ++w) walls[w].work = keep_work[w];
 }
 
@@ -723,9 +712,9 @@ std::size_t World::memoryBytes() const {
   total +=
       bytes(m.pair_mastic) + bytes(m.pair_live) + bytes(m.old_bi) + bytes(m.old_bj) + bytes(m.old_bstate);
   total += bytes(m.cell_start) + bytes(m.cell_items) + bytes(m.sphere_cell) + bytes(m.block_totals);
-  for (const auto& v : m.thread_pairs) total += bytes(v);
-  for (const auto& v : m.thread_wpairs) total += bytes(v);
-  total += bytes(m.thread_pairs) + bytes(m.thread_wpairs) + bytes(m.adj_cursor) + bytes(m.clump_loss);
+  for (const auto& v : m.chunk_pairs) total += bytes(v);
+  for (const auto& v : m.chunk_wpairs) total += bytes(v);
+  total += bytes(m.chunk_pairs) + bytes(m.chunk_wpairs) + bytes(m.adj_cursor) + bytes(m.clump_loss);
   // Carried contacts: scratch of a rebuild, freed at its end (counted in case that ever changes).
   total += bytes(m.old_i) + bytes(m.old_j) + bytes(m.old_shear) + bytes(m.old_roll) + bytes(m.old_ws) +
            bytes(m.old_ww) + bytes(m.old_wshear) + bytes(m.old_wroll);

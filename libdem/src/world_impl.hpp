@@ -299,7 +299,7 @@ struct World::Impl {
   double cell_radius = 0.0;  ///< radius the cell size is made for (larger spheres search wider)
   std::vector<int> cell_start, cell_items;
   std::vector<int> sphere_cell;
-  std::vector<std::vector<int>> thread_pairs, thread_wpairs;
+  std::vector<std::vector<int>> chunk_pairs, chunk_wpairs;  ///< the neighbour scan's buffers, per chunk
   std::vector<int> adj_cursor;
   std::vector<double> clump_loss;
 
