@@ -496,7 +496,8 @@ struct CompactionCheckpoint {
 // drift arithmetic of 2026-12-17; a version-1 checkpoint would not continue bit for bit under any of them.
 // Version 3: the settled-specimen checkpoint, the mixed poured column and libdem's pair torques of the same
 // day's second session.
-constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 3";
+// Version 4: libdem stores the clumps in its own order (sorted at the first step and after settling).
+constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 4";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
 constexpr const char* kSettledCheckpointFile = "settled.bin";
 constexpr double kPlatenMaxSpeed = 0.2;  ///< m/s: the servo platen's speed cap
@@ -697,9 +698,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const std::vector<Vec3> positions = placeStones(stones, mould_radius, rng, &column_top);
   std::vector<Eigen::Quaterniond> orientations;
   for (size_t i = 0; i < stones.size(); ++i) orientations.push_back(randomOrientation(rng));
-  // Clumps (and so their member spheres) are numbered bottom to top: stones at similar heights sit close in
-  // memory, which keeps the pair loop in cache, and each thread's share of the clumps is one slab of the
-  // specimen, so few pairs cross between threads.
+  // Clumps (and so their member spheres) are numbered bottom to top, the order of spheres_final.csv.
+  // In memory libdem keeps them along a space-filling curve of its own (World::sortClumps).
   std::vector<size_t> bottom_up(stones.size());
   for (size_t i = 0; i < bottom_up.size(); ++i) bottom_up[i] = i;
   std::stable_sort(bottom_up.begin(), bottom_up.end(),
@@ -810,6 +810,9 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const double settled_core_fraction =
       settled ? resumed.settled_core_fraction : coreSolidFraction(world, settled_core);
   if (!settled) {
+    // The column has fallen to a fraction of its height since the clumps were sorted in memory (at the
+    // first step): sort them again for the packed specimen, before the checkpoint that keeps the order.
+    world.sortClumps();
     CompactionCheckpoint specimen;
     specimen.settled_only = true;
     specimen.fingerprint = config.specimen_fingerprint;

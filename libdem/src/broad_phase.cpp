@@ -17,10 +17,6 @@
 namespace clumpkit::dem {
 namespace {
 
-inline bool owns(int i, int j, const std::vector<double>& r) {
-  return r[i] > r[j] || (r[i] == r[j] && i < j);
-}
-
 /// Appends the partners that `owner` has in a saved list (sorted by owner) to out.
 inline void appendSaved(const std::vector<int>& owners, const std::vector<int>& partners, int owner,
                         std::vector<int>& out) {
@@ -270,7 +266,7 @@ void World::Impl::rebuildNeighbours() {
           const int c1 = cell_start[row + std::min(nx - 1, cx + reach) + 1];
           for (int k = c0; k < c1; ++k) {
             const int j = cell_items[k];
-            if (sph_clump[j] == ci || !owns(i, j, sph_rad)) continue;
+            if (sph_clump[j] == ci || !ownsPair(i, j, sph_rad)) continue;
             const double cut = ri + sph_rad[j] + pad;
             if ((sph_pos[j] - xi).squaredNorm() < cut * cut) out.push_back(j);
           }

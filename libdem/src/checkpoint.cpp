@@ -11,7 +11,9 @@
 namespace clumpkit::dem {
 namespace {
 
-constexpr char kMagic[8] = {'C', 'K', 'D', 'E', 'M', 'C', 'P', '1'};
+// Version 2 adds the storage order of the clumps (clump_order.cpp); version 1 files load in id order.
+constexpr char kMagic[8] = {'C', 'K', 'D', 'E', 'M', 'C', 'P', '2'};
+constexpr char kMagicV1[8] = {'C', 'K', 'D', 'E', 'M', 'C', 'P', '1'};
 constexpr char kEnd[8] = {'C', 'K', 'D', 'E', 'M', 'E', 'N', 'D'};
 
 template <class T>
@@ -42,6 +44,8 @@ struct Reader {
 
 void World::saveCheckpoint(std::ostream& out) const {
   if (!impl_->prepared) const_cast<Impl&>(*impl_).prepare();
+  // A sort asked for runs now, so that the restarted run continues from the order this one steps on.
+  if (impl_->sort_pending) const_cast<Impl&>(*impl_).runPendingSort();
   const auto& m = *impl_;
   out.write(kMagic, sizeof(kMagic));
   put<std::int64_t>(out, m.numClumps());
@@ -49,6 +53,7 @@ void World::saveCheckpoint(std::ostream& out) const {
   put<std::int64_t>(out, static_cast<std::int64_t>(m.walls.size()));
   put<std::int64_t>(out, static_cast<std::int64_t>(m.materials.size()));
   put<std::int64_t>(out, static_cast<std::int64_t>(m.shapes.size()));
+  for (int c = 0; c < m.numClumps(); ++c) put<std::int32_t>(out, m.idOf(c));
   put(out, m.dt);
   put<std::int64_t>(out, m.step);
   put(out, m.dissipated_damping);
@@ -124,7 +129,8 @@ void World::loadCheckpoint(std::istream& in) {
   auto& m = *impl_;
   char magic[8];
   in.read(magic, sizeof(magic));
-  if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0)
+  const bool v1 = in && std::memcmp(magic, kMagicV1, sizeof(kMagicV1)) == 0;
+  if (!in || (!v1 && std::memcmp(magic, kMagic, sizeof(kMagic)) != 0))
     throw Error("checkpoint: not a clumpkit dem checkpoint");
   Reader r{in};
   auto expect = [&](std::int64_t have, std::int64_t want, const char* what) {
@@ -137,6 +143,16 @@ void World::loadCheckpoint(std::istream& in) {
   expect(r.get<std::int64_t>(), static_cast<std::int64_t>(m.walls.size()), "wall count");
   expect(r.get<std::int64_t>(), static_cast<std::int64_t>(m.materials.size()), "material count");
   expect(r.get<std::int64_t>(), static_cast<std::int64_t>(m.shapes.size()), "shape count");
+  std::vector<ClumpId> ids_by_slot(static_cast<size_t>(m.numClumps()));
+  {
+    std::vector<std::uint8_t> seen(ids_by_slot.size(), 0);
+    for (int c = 0; c < m.numClumps(); ++c) {
+      const ClumpId id = v1 ? c : r.get<std::int32_t>();
+      if (id < 0 || id >= m.numClumps() || seen[static_cast<size_t>(id)]++)
+        throw Error("checkpoint: the clump order is not a permutation of the clumps");
+      ids_by_slot[static_cast<size_t>(c)] = id;
+    }
+  }
   const double dt = r.get<double>();
   const auto step = r.get<std::int64_t>();
   if (!(dt > 0.0) || step < 0) throw Error("checkpoint: bad time step or step count");
@@ -227,6 +243,9 @@ void World::loadCheckpoint(std::istream& in) {
   if (!in || std::memcmp(end, kEnd, sizeof(kEnd)) != 0) throw Error("checkpoint: truncated (no end marker)");
 
   if (!m.prepared) m.prepare();
+  m.placeIdsInSlots(ids_by_slot);
+  m.order_loaded = true;
+  m.sort_pending = false;
   m.dt = dt;
   m.updateMasticCoefficients();
   m.step = step;

@@ -98,10 +98,10 @@ std::vector<ContactInfo> World::contacts() const {
     const double dist = d.norm();
     const Vec3 n = dist > 0.0 ? Vec3(d / dist) : Vec3::UnitZ();
     ContactInfo c;
-    c.a = m.sph_clump[i];
-    c.b = m.sph_clump[j];
-    c.sphere_a = i;
-    c.sphere_b = j;
+    c.a = m.idOf(m.sph_clump[i]);
+    c.b = m.idOf(m.sph_clump[j]);
+    c.sphere_a = m.sphereIdOf(i);
+    c.sphere_b = m.sphereIdOf(j);
     c.overlap = std::max(0.0, m.sph_rad[i] + m.sph_rad[j] - dist);
     c.point = m.sph_pos[i] + (m.sph_rad[i] - 0.5 * c.overlap) * n;
     c.force = m.pair_force[p].force;
@@ -114,9 +114,9 @@ std::vector<ContactInfo> World::contacts() const {
     Vec3 u;
     wallGap(m.walls[static_cast<size_t>(m.wpair_w[p])], m.sph_pos[s], gap, u);
     ContactInfo c;
-    c.a = m.sph_clump[s];
+    c.a = m.idOf(m.sph_clump[s]);
     c.b = -1 - m.wpair_w[p];
-    c.sphere_a = s;
+    c.sphere_a = m.sphereIdOf(s);
     c.overlap = std::max(0.0, m.sph_rad[s] - gap);
     c.point = m.sph_pos[s] + (m.sph_rad[s] - 0.5 * c.overlap) * u;
     c.force = m.wpair_force[p].force;

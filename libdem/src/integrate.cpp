@@ -196,15 +196,15 @@ inline Rotor storeOrientation(World::Impl& m, int c, Rotor q, double angle) {
   return q;
 }
 
-/// Drift of clumps c0 .. c0 + N - 1 by the splitting, side by side; out receives the orientations.
+/// Drift of clumps idx[0] .. idx[N - 1] by the splitting, side by side; out receives the orientations.
 template <int N>
-inline void driftSplit(World::Impl& m, int c0, Rotor* out) {
+inline void driftSplit(World::Impl& m, const int* idx, Rotor* out) {
   const double h = m.dt;
   FreeRotors<N> r;
   double inv[3][N];
   double angle[N] = {};
   for (int a = 0; a < N; ++a) {
-    const auto c = static_cast<size_t>(c0 + a);
+    const auto c = static_cast<size_t>(idx[a]);
     const Rotor q = rotorOf(m.orient[c]);
     r.q[0][a] = q.w;
     r.q[1][a] = q.x;
@@ -219,7 +219,7 @@ inline void driftSplit(World::Impl& m, int c0, Rotor* out) {
   }
   splitFreeRotation<N>(r, inv, h, angle);
   for (int a = 0; a < N; ++a) {
-    const int c = c0 + a;
+    const int c = idx[a];
     m.pos[static_cast<size_t>(c)] += h * m.vel[static_cast<size_t>(c)];
     out[a] = storeOrientation(m, c, {r.q[0][a], r.q[1][a], r.q[2][a], r.q[3][a]}, angle[a]);
   }
@@ -234,7 +234,7 @@ bool World::Impl::splitsFreeRotation(int c) const {
 Rotor World::Impl::driftClump(int c) {
   if (splitsFreeRotation(c)) {
     Rotor q;
-    driftSplit<1>(*this, c, &q);
+    driftSplit<1>(*this, &c, &q);
     return q;
   }
   pos[c] += dt * vel[c];
@@ -268,26 +268,38 @@ void World::Impl::placeMembers(int c, const Rotor& q) {
   }
 }
 
+// Clumps that need the splitting are gathered into lanes within each unit, not taken four in a row: while a
+// scene starts moving, spinning and still clumps mix in every stretch of memory that follows space (the
+// storage order), and four-in-a-row lanes then fell back to one clump at a time (measured 5 % of a falling
+// step). A unit never straddles two threads, so the lanes are the same on any number of threads.
 void World::Impl::kickDriftPlace() {
   const double half = 0.5 * dt;
-  const int n = numClumps();
   constexpr int N = kDriftLanes;
   clumps_past_skin = split.run(numUnits(), threads, [&](int u0, int u1) {
     int past = 0;
-    for (int c0 = unitFirstClump(u0); c0 < unitFirstClump(u1); c0 += N) {
-      const int count = std::min(N, n - c0);
-      for (int a = 0; a < count; ++a) kickClump(c0 + a, half);
-      Rotor q[N];
-      bool lanes = count == N;
-      for (int a = 0; a < count && lanes; ++a) lanes = splitsFreeRotation(c0 + a);
-      if (lanes) {
-        driftSplit<N>(*this, c0, q);
-      } else {
-        for (int a = 0; a < count; ++a) q[a] = driftClump(c0 + a);
+    for (int u = u0; u < u1; ++u) {
+      const int c0 = unitFirstClump(u), c1 = unitFirstClump(u + 1);
+      Rotor q[kClumpUnit];
+      int lane[kClumpUnit];
+      int lanes = 0;
+      for (int c = c0; c < c1; ++c) {
+        kickClump(c, half);
+        if (splitsFreeRotation(c)) lane[lanes++] = c;
       }
-      for (int a = 0; a < count; ++a) {
-        placeMembers(c0 + a, q[a]);
-        past += movedPastSkin(c0 + a) ? 1 : 0;
+      bool drifted[kClumpUnit] = {};
+      Rotor lane_q[N];
+      for (int a = 0; a + N <= lanes; a += N) {
+        driftSplit<N>(*this, lane + a, lane_q);
+        for (int k = 0; k < N; ++k) {
+          q[lane[a + k] - c0] = lane_q[k];
+          drifted[lane[a + k] - c0] = true;
+        }
+      }
+      for (int c = c0; c < c1; ++c)
+        if (!drifted[c - c0]) q[c - c0] = driftClump(c);  // the rest, and a lane's leftover clumps
+      for (int c = c0; c < c1; ++c) {
+        placeMembers(c, q[c - c0]);
+        past += movedPastSkin(c) ? 1 : 0;
       }
     }
     return past;

@@ -255,6 +255,15 @@ ClumpId World::addClump(const ClumpDef& def) {
     m.sph_rad.push_back(m.shape_radius[static_cast<size_t>(shape.first + k)]);
     m.sph_clump.push_back(id);
   }
+  if (!m.clump_id.empty()) {  // sorted before: the new clump takes the next slot, as its id
+    m.clump_id.push_back(id);
+    m.clump_slot.push_back(id);
+    for (int k = 0; k < shape.count; ++k) {
+      const int s = m.numSpheres() - shape.count + k;
+      m.sphere_id.push_back(s);
+      m.sphere_slot.push_back(s);
+    }
+  }
   m.prepared = false;
   return id;
 }
@@ -456,6 +465,12 @@ void World::Impl::prepare() {
   shrink(pos, vel, ang_mom, omega, force, torque, orient, mass, inv_mass, moments, inv_moments, rigid_axis,
          clump_shape, clump_material, clump_first, ref_pos, ref_angle, sph_pos, sph_rad, sph_clump,
          shape_body, shape_radius);
+  // Before the first step the order is free (no history depends on it): sort now, from where the clumps
+  // start. A checkpoint's order stands.
+  if (def.sort_clumps && step == 0 && !order_loaded) {
+    reorderClumps(spaceFillingOrder());
+    sort_pending = false;
+  }
   prepared = true;
   updateSpheres();
   last_rebuild_step = step;  // a fresh start: the old lists say nothing about the new skin
@@ -506,6 +521,7 @@ void World::Impl::updateMasticCoefficients() {
 StepStats World::step() {
   auto& m = *impl_;
   if (!m.prepared) m.prepare();
+  if (m.sort_pending) m.runPendingSort();
   StepStats stats;
   const auto t0 = Clock::now();
   m.kickDriftPlace();  // kick (dt/2), drift, member spheres refreshed; walls move
@@ -530,6 +546,7 @@ StepStats World::step() {
   m.times.contacts += seconds(t2, t3);
   m.times.reduce += seconds(t3, t4);
   stats.step = m.step;
+  if (stats.bad_clump >= 0) stats.bad_clump = m.idOf(stats.bad_clump);
   stats.excessive_overlap = stats.max_overlap_ratio > m.def.max_overlap_ratio;
   m.last_stats = stats;
   return stats;
@@ -562,53 +579,55 @@ void checkSphere(const World::Impl& m, int s) {
 
 Vec3 World::position(ClumpId id) const {
   checkClump(*impl_, id);
-  return impl_->pos[static_cast<size_t>(id)];
+  return impl_->pos[static_cast<size_t>(impl_->slotOf(id))];
 }
 Quat World::orientation(ClumpId id) const {
   checkClump(*impl_, id);
   const auto& m = *impl_;
-  const auto& shape = m.shapes[static_cast<size_t>(m.clump_shape[static_cast<size_t>(id)])];
-  return (m.orient[static_cast<size_t>(id)] * shape.principal_to_template.conjugate()).normalized();
+  const size_t c = static_cast<size_t>(m.slotOf(id));
+  const auto& shape = m.shapes[static_cast<size_t>(m.clump_shape[c])];
+  return (m.orient[c] * shape.principal_to_template.conjugate()).normalized();
 }
 Vec3 World::velocity(ClumpId id) const {
   checkClump(*impl_, id);
-  return impl_->vel[static_cast<size_t>(id)];
+  return impl_->vel[static_cast<size_t>(impl_->slotOf(id))];
 }
 Vec3 World::angularVelocity(ClumpId id) const {
   checkClump(*impl_, id);
   const auto& m = *impl_;
-  const size_t c = static_cast<size_t>(id);
+  const size_t c = static_cast<size_t>(m.slotOf(id));
   const Mat3 rot = m.orient[c].toRotationMatrix();
   return rot * m.inv_moments[c].cwiseProduct(rot.transpose() * m.ang_mom[c]);
 }
 Vec3 World::angularMomentum(ClumpId id) const {
   checkClump(*impl_, id);
-  return impl_->ang_mom[static_cast<size_t>(id)];
+  return impl_->ang_mom[static_cast<size_t>(impl_->slotOf(id))];
 }
 double World::mass(ClumpId id) const {
   checkClump(*impl_, id);
-  return impl_->mass[static_cast<size_t>(id)];
+  return impl_->mass[static_cast<size_t>(impl_->slotOf(id))];
 }
 Vec3 World::principalMoments(ClumpId id) const {
   checkClump(*impl_, id);
-  return impl_->moments[static_cast<size_t>(id)];
+  return impl_->moments[static_cast<size_t>(impl_->slotOf(id))];
 }
 Vec3 World::force(ClumpId id) const {
   checkClump(*impl_, id);
   if (!impl_->prepared) const_cast<Impl&>(*impl_).prepare();  // forces at t = 0
-  return impl_->force[static_cast<size_t>(id)];
+  return impl_->force[static_cast<size_t>(impl_->slotOf(id))];
 }
 Vec3 World::spherePosition(int s) const {
   checkSphere(*impl_, s);
-  return impl_->sph_pos[static_cast<size_t>(s)];
+  return impl_->sph_pos[static_cast<size_t>(impl_->sphereSlotOf(s))];
 }
 double World::sphereRadius(int s) const {
   checkSphere(*impl_, s);
-  return impl_->sph_rad[static_cast<size_t>(s)];
+  return impl_->sph_rad[static_cast<size_t>(impl_->sphereSlotOf(s))];
 }
 ClumpId World::sphereClump(int s) const {
   checkSphere(*impl_, s);
-  return impl_->sph_clump[static_cast<size_t>(s)];
+  const auto& m = *impl_;
+  return m.idOf(m.sph_clump[static_cast<size_t>(m.sphereSlotOf(s))]);
 }
 
 const WallState& World::wall(WallId id) const {
@@ -626,7 +645,7 @@ void World::setPose(ClumpId id, const Vec3& position, const Quat& orientation) {
   if (!finite(position) || !(qn > 1e-12) || !std::isfinite(qn))
     throw Error("clump " + std::to_string(id) + ": pose must be finite with a non-zero quaternion");
   auto& m = *impl_;
-  const size_t c = static_cast<size_t>(id);
+  const size_t c = static_cast<size_t>(m.slotOf(id));
   const ShapeData& shape = m.shapes[static_cast<size_t>(m.clump_shape[c])];
   // Keep the body-frame angular momentum: the clump turns with its spin.
   const Mat3 old_rot = m.orient[c].toRotationMatrix();
@@ -648,7 +667,7 @@ void World::setVelocity(ClumpId id, const Vec3& velocity, const Vec3& angular_ve
   if (!finite(velocity) || !finite(angular_velocity))
     throw Error("clump " + std::to_string(id) + ": velocities must be finite");
   auto& m = *impl_;
-  const size_t c = static_cast<size_t>(id);
+  const size_t c = static_cast<size_t>(m.slotOf(id));
   const Mat3 rot = m.orient[c].toRotationMatrix();
   Vec3 body_l = m.moments[c].cwiseProduct(rot.transpose() * angular_velocity);
   for (int k = 0; k < 3; ++k)
@@ -668,8 +687,8 @@ void World::setExternalLoad(ClumpId id, const Vec3& force, const Vec3& torque) {
     m.ext_force.resize(m.pos.size(), Vec3::Zero());
     m.ext_torque.resize(m.pos.size(), Vec3::Zero());
   }
-  m.ext_force[static_cast<size_t>(id)] = force;
-  m.ext_torque[static_cast<size_t>(id)] = torque;
+  m.ext_force[static_cast<size_t>(m.slotOf(id))] = force;
+  m.ext_torque[static_cast<size_t>(m.slotOf(id))] = torque;
   // At t = 0 the first half kick must see the load too: evaluate the initial forces again.
   if (m.prepared && m.step == 0) m.prepared = false;
 }
@@ -700,6 +719,7 @@ std::size_t World::memoryBytes() const {
   total += bytes(m.rigid_axis) + bytes(m.clump_shape) + bytes(m.clump_material) + bytes(m.clump_first);
   total += bytes(m.ref_pos) + bytes(m.ref_angle) + bytes(m.ext_force) + bytes(m.ext_torque);
   total += bytes(m.sph_pos) + bytes(m.sph_rad) + bytes(m.sph_clump);
+  total += bytes(m.clump_id) + bytes(m.clump_slot) + bytes(m.sphere_id) + bytes(m.sphere_slot);
   total += bytes(m.walls) + bytes(m.wall_ref) + bytes(m.wall_contacts) + bytes(m.wall_kn) +
            bytes(m.wall_spring) + bytes(m.pair_params);
   total +=

@@ -246,6 +246,28 @@ struct World::Impl {
   std::vector<double> ref_angle;            ///< bound on the rotation angle since the last rebuild
   std::vector<Vec3> ext_force, ext_torque;  ///< empty unless setExternalLoad was used
 
+  // ---- storage order (sortClumps): clumps live in slots, spheres in slots of their clump's range. Ids are
+  // the public numbers (addClump order; a sphere's id counts the spheres of the clumps before it in id
+  // order). All four maps are empty while slots and ids are the same.
+  std::vector<ClumpId> clump_id;  ///< per slot
+  std::vector<int> clump_slot;    ///< per id
+  std::vector<int> sphere_id;     ///< per sphere slot
+  std::vector<int> sphere_slot;   ///< per sphere id
+  bool order_loaded = false;      ///< slots set by a checkpoint: prepare() keeps them
+  bool sort_pending = false;      ///< sortClumps() was called: sort at the next step or checkpoint
+  int slotOf(ClumpId id) const { return clump_slot.empty() ? id : clump_slot[static_cast<size_t>(id)]; }
+  ClumpId idOf(int slot) const { return clump_id.empty() ? slot : clump_id[static_cast<size_t>(slot)]; }
+  int sphereSlotOf(int id) const { return sphere_slot.empty() ? id : sphere_slot[static_cast<size_t>(id)]; }
+  int sphereIdOf(int slot) const { return sphere_id.empty() ? slot : sphere_id[static_cast<size_t>(slot)]; }
+  /// Slots in Morton order of the clump centres (ties in slot order).
+  std::vector<int> spaceFillingOrder() const;
+  /// Moves the clump in slot order[k] to slot k, with its spheres, and carries the contact histories over.
+  void reorderClumps(const std::vector<int>& order);
+  /// The sort sortClumps() asked for, with new lists at once (they hold the histories a checkpoint saves).
+  void runPendingSort();
+  /// Puts the clumps in the slots that `ids_by_slot` (a permutation of the ids) gives (checkpoints).
+  void placeIdsInSlots(const std::vector<ClumpId>& ids_by_slot);
+
   // ---- per member sphere (SoA)
   std::vector<Vec3> sph_pos;  ///< world position, refreshed after the drift
   std::vector<double> sph_rad;
@@ -389,6 +411,11 @@ struct World::Impl {
     return pair_params[static_cast<size_t>(ma) * materials.size() + static_cast<size_t>(mb)];
   }
 };
+
+/// The sphere that owns a neighbour pair: the larger one, ties the lower slot (broad_phase.cpp).
+inline bool ownsPair(int i, int j, const std::vector<double>& r) {
+  return r[i] > r[j] || (r[i] == r[j] && i < j);
+}
 
 inline double harmonicMean(double a, double b) { return (a > 0.0 && b > 0.0) ? 2.0 * a * b / (a + b) : 0.0; }
 

@@ -91,10 +91,10 @@ Quat randomRotation(std::mt19937_64& rng) {
 }
 
 /// N = 1000: 10 x 10 x 10 lattice; N = 4000: 20 x 20 x 10. Open box of five planes. The clumps are numbered
-/// layer by layer (x fastest); with `order`, clump k of the world is lattice clump (*order)[k]. `skin` is the
-/// Verlet skin (m): the peers' 0.5 mm by default, 0 for libdem's automatic one.
+/// layer by layer (x fastest), and libdem stores them in its own space-filling order unless `sort_clumps`
+/// is false. `skin` is the Verlet skin (m): the peers' 0.5 mm by default, 0 for libdem's automatic one.
 Scene fallingScene(int n, int threads, double restitution = 1.0, double local_damping = 0.0, double dt = 2e-6,
-                   const std::vector<int>* order = nullptr, double skin = kPeerSkin) {
+                   double skin = kPeerSkin, bool sort_clumps = true) {
   const int layers = 10;
   const int side = static_cast<int>(std::lround(std::sqrt(n / layers)));
   const double box = side * kCell;
@@ -102,6 +102,7 @@ Scene fallingScene(int n, int threads, double restitution = 1.0, double local_da
   def.time_step = dt;
   def.verlet_skin = skin;
   def.threads = threads;
+  def.sort_clumps = sort_clumps;
   dem::bindThreads(threads);  // as the clumpkit commands do
   Scene scene;
   scene.world = std::make_unique<dem::World>(def);
@@ -133,8 +134,7 @@ Scene fallingScene(int n, int threads, double restitution = 1.0, double local_da
         c.velocity = Vec3(jitter(rng), jitter(rng), -1.0 + jitter(rng));
         lattice.push_back(c);
       }
-  for (size_t k = 0; k < lattice.size(); ++k) {
-    const dem::ClumpDef& c = lattice[order ? static_cast<size_t>((*order)[k]) : k];
+  for (const dem::ClumpDef& c : lattice) {
     w.addClump(c);
     scene.spheres += sizes[static_cast<size_t>(c.shape)];
   }
@@ -181,7 +181,7 @@ void report(benchmark::State& state, const Scene& scene, int contacts) {
 /// Falling clumps: N, threads, skin (0 the peers' 0.5 mm, 1 automatic).
 void BM_FallingClumps(benchmark::State& state) {
   Scene scene = fallingScene(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), 1.0, 0.0,
-                             2e-6, nullptr, state.range(2) == 1 ? 0.0 : kPeerSkin);
+                             2e-6, state.range(2) == 1 ? 0.0 : kPeerSkin);
   int contacts = 0;
   for (auto _ : state) contacts = scene.world->step().contacts;
   report(state, scene, contacts);
@@ -204,19 +204,13 @@ void BM_DenseBed(benchmark::State& state) {
       poses.push_back({settle.world->position(c), settle.world->orientation(c)});
     cache[n] = poses;
   }
-  // Numbering 0: layer by layer, as the clumps were made. 1: along x, by settled position. The bed is
-  // 10 cells wide and ~4 clumps thin, so each thread's run of consecutive clumps is a thin horizontal
-  // sheet of the bed with numbering 0 and a slab across x with 1 (README, "Threads").
-  std::vector<int> order(cache[n].size());
-  for (size_t c = 0; c < order.size(); ++c) order[c] = static_cast<int>(c);
-  if (state.range(2) == 1)
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-      return cache[n][static_cast<size_t>(a)].x.x() < cache[n][static_cast<size_t>(b)].x.x();
-    });
-  Scene scene = fallingScene(n, static_cast<int>(state.range(1)), 1.0, 0.0, 2e-6, &order,
-                             state.range(3) == 1 ? 0.0 : kPeerSkin);
+  // Storage 0: libdem's space-filling order (sorted at the first step, from the settled poses). 1: as
+  // numbered, layer by layer: each thread's run of consecutive clumps is then a thin horizontal sheet of
+  // the bed, 10 cells wide and ~4 clumps thin, unless the threads take slabs (README, "Threads").
+  Scene scene = fallingScene(n, static_cast<int>(state.range(1)), 1.0, 0.0, 2e-6,
+                             state.range(3) == 1 ? 0.0 : kPeerSkin, state.range(2) == 0);
   for (int c = 0; c < scene.world->numClumps(); ++c) {
-    const Pose& pose = cache[n][static_cast<size_t>(order[static_cast<size_t>(c)])];
+    const Pose& pose = cache[n][static_cast<size_t>(c)];
     scene.world->setPose(c, pose.x, pose.q);
     scene.world->setVelocity(c, Vec3::Zero(), Vec3::Zero());
   }
@@ -241,12 +235,12 @@ void args(benchmark::internal::Benchmark* b) {
   b->Iterations(benchSteps())->Unit(benchmark::kMillisecond)->UseRealTime();
 }
 
-/// Dense bed: N, threads, numbering (0 layer by layer, 1 along x), skin (0 the peers' 0.5 mm, 1 automatic).
+/// Dense bed: N, threads, storage (0 libdem's sort, 1 as numbered), skin (0 the peers' 0.5 mm, 1 automatic).
 void bedArgs(benchmark::internal::Benchmark* b) {
   for (int n : {1000, 4000})
     for (int t : {1, 2}) {
-      for (int numbering : {0, 1}) b->Args({n, t, numbering, 0});
-      b->Args({n, t, 1, 1});
+      for (int storage : {0, 1}) b->Args({n, t, storage, 0});
+      b->Args({n, t, 0, 1});
     }
   b->Iterations(benchSteps())->Unit(benchmark::kMillisecond)->UseRealTime();
 }

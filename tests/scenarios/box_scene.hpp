@@ -24,6 +24,8 @@ struct BoxSceneOptions {
   dem::MasticDef mastic;  ///< none by default
   double skin = 0.3e-3;   ///< Verlet skin, m; 0 = libdem's automatic one
   unsigned seed = 42;
+  bool sort_clumps = true;  ///< WorldDef::sort_clumps
+  double radius = 0.0;      ///< > 0: every member sphere has this radius (ties in the pair owners)
 };
 
 inline dem::World makeBoxScene(const BoxSceneOptions& o) {
@@ -32,6 +34,7 @@ inline dem::World makeBoxScene(const BoxSceneOptions& o) {
   def.time_step = o.time_step;
   def.threads = o.threads;
   def.verlet_skin = o.skin;
+  def.sort_clumps = o.sort_clumps;
   dem::World w(def);
   dem::MaterialDef mat;
   mat.normal_stiffness = 1e5;
@@ -50,7 +53,7 @@ inline dem::World makeBoxScene(const BoxSceneOptions& o) {
     for (int k = 0; k < n; ++k)
       shape.spheres.push_back(
           {Vec3(1.2e-3 * k, 0.8e-3 * std::sin(1.7 * k + t), 0.6e-3 * std::cos(2.3 * k * t)),
-           1e-3 + 0.8e-3 * uni(rng)});
+           o.radius > 0.0 ? o.radius + 0.0 * uni(rng) : 1e-3 + 0.8e-3 * uni(rng)});
     w.addShape(shape);
   }
   const int side = static_cast<int>(std::ceil(std::sqrt(o.clumps / 4.0)));

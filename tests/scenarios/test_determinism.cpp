@@ -119,12 +119,15 @@ TEST(Determinism, AutomaticSkinChangesNoBitOfTheTrajectory) {
   }
 }
 
-// The box is 11 clumps wide and 3 to 4 layers thin, numbered layer by layer: in index order the two threads
-// would split it into a lower and an upper sheet that touch everywhere, so the threads take the units in
-// slabs across the box instead (StageTimes::sorted_splits). Who works where must not change a bit.
+// The box is 11 clumps wide and 3 to 4 layers thin, numbered layer by layer. Stored in that order (the
+// clumps left unsorted), the two threads would split it into a lower and an upper sheet that touch
+// everywhere, so they take the units in slabs across the box instead (StageTimes::sorted_splits). Who
+// works where must not change a bit.
 TEST(Determinism, SlabsAcrossTheSceneOnTwoThreadsMatchOneThread) {
-  auto one = makeBoxScene(options(1, true));
-  auto two = makeBoxScene(options(2, true));
+  BoxSceneOptions o1 = options(1, true), o2 = options(2, true);
+  o1.sort_clumps = o2.sort_clumps = false;
+  auto one = makeBoxScene(o1);
+  auto two = makeBoxScene(o2);
   for (int s = 0; s < 800; ++s) {
     one.step();
     two.step();

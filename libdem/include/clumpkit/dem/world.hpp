@@ -136,6 +136,11 @@ struct WorldDef {
   double verlet_skin = 0.0;
   double max_overlap_ratio = 0.5;  ///< a sphere overlap beyond this fraction of the radius fails the run
   int threads = 1;                 ///< OpenMP threads for the force and integration loops
+  /// Store the clumps in memory along a space-filling curve of their positions, once, when the world is
+  /// first prepared (its first step or query), so that touching clumps sit close in memory and each
+  /// thread's share is one compact region of the scene. Ids (the order of addClump) and every output keep
+  /// the given numbering; only the last bits of the sums change. See World::sortClumps.
+  bool sort_clumps = true;
 };
 
 struct StepStats {
@@ -251,6 +256,14 @@ class World {
   /// A constant external force (N, at the centre of mass) and torque (N m, world frame) added to gravity
   /// and the contacts at every step until changed; zero both to remove.
   void setExternalLoad(ClumpId id, const Vec3& force, const Vec3& torque);
+
+  /// Stores the clumps in memory again along a space-filling curve (Morton order of their centres in a
+  /// cube around the scene), keeping their ids and contact histories; done at the start of the next step
+  /// (or by saveCheckpoint, which then records the new order). Worth calling when the scene has moved far
+  /// from where it was sorted (a poured column that has settled). The order is a function of the
+  /// positions alone, so a run that sorts at the same steps is the same on any number of threads, but the
+  /// sums then add in a new order: the trajectory changes in its last bits from that step on.
+  void sortClumps();
 
   /// Threads for the following steps (results do not depend on it).
   void setThreads(int threads);
