@@ -786,12 +786,21 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const std::int64_t check_every = std::max<std::int64_t>(1, static_cast<std::int64_t>(0.002 / dt));
   const bool settled = resuming || from_settled;
   std::int64_t settled_at = settled ? resumed.settled_at : settle_steps;
+  // The column falls to a fraction of its poured height, and the clumps' order in memory (sorted at the
+  // first step) spreads out with it: sort again each time the top has fallen by a third. The checks fall
+  // on fixed steps, so the run stays the same on any thread count.
+  double sorted_top = topOfParticles(world);
   for (std::int64_t step = 1; !settled && step <= settle_steps; ++step) {
     failIfBad(world.step(), "settle");
     if (step % check_every == 0) {
       const double ke = kineticEnergy(world) / static_cast<double>(stones.size());
+      const double top = topOfParticles(world);
+      if (top < (2.0 / 3.0) * sorted_top) {
+        world.sortClumps();
+        sorted_top = top;
+      }
       char extra[96];
-      std::snprintf(extra, sizeof extra, "KE/stone %.3g J  top %.1f mm", ke, topOfParticles(world) / kMm);
+      std::snprintf(extra, sizeof extra, "KE/stone %.3g J  top %.1f mm", ke, top / kMm);
       settle.update(step, extra);
       if (world.time() > 0.05 && ke < config.settle_kinetic_energy) {
         settled_at = step;

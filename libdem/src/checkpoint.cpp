@@ -44,8 +44,6 @@ struct Reader {
 
 void World::saveCheckpoint(std::ostream& out) const {
   if (!impl_->prepared) const_cast<Impl&>(*impl_).prepare();
-  // A sort asked for runs now, so that the restarted run continues from the order this one steps on.
-  if (impl_->sort_pending) const_cast<Impl&>(*impl_).runPendingSort();
   const auto& m = *impl_;
   out.write(kMagic, sizeof(kMagic));
   put<std::int64_t>(out, m.numClumps());
@@ -54,6 +52,8 @@ void World::saveCheckpoint(std::ostream& out) const {
   put<std::int64_t>(out, static_cast<std::int64_t>(m.materials.size()));
   put<std::int64_t>(out, static_cast<std::int64_t>(m.shapes.size()));
   for (int c = 0; c < m.numClumps(); ++c) put<std::int32_t>(out, m.idOf(c));
+  // A sort asked for (sortClumps) and not yet made: the restarted run makes it at its next step too.
+  put<std::uint8_t>(out, m.sort_pending ? 1 : 0);
   put(out, m.dt);
   put<std::int64_t>(out, m.step);
   put(out, m.dissipated_damping);
@@ -153,6 +153,7 @@ void World::loadCheckpoint(std::istream& in) {
       ids_by_slot[static_cast<size_t>(c)] = id;
     }
   }
+  const bool sort_pending = !v1 && r.get<std::uint8_t>() != 0;
   const double dt = r.get<double>();
   const auto step = r.get<std::int64_t>();
   if (!(dt > 0.0) || step < 0) throw Error("checkpoint: bad time step or step count");
@@ -245,7 +246,7 @@ void World::loadCheckpoint(std::istream& in) {
   if (!m.prepared) m.prepare();
   m.placeIdsInSlots(ids_by_slot);
   m.order_loaded = true;
-  m.sort_pending = false;
+  m.sort_pending = sort_pending;
   m.dt = dt;
   m.updateMasticCoefficients();
   m.step = step;

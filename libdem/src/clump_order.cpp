@@ -72,7 +72,9 @@ std::vector<int> World::Impl::spaceFillingOrder() const {
       key[static_cast<size_t>(c)] = k;
     }
   }
-  return sortedBy(nc, [&](int c) { return key[static_cast<size_t>(c)]; });
+  // Equal keys (centres within 2^-21 of the extent) go by id, so the order does not depend on the slots
+  // the clumps held before.
+  return sortedBy(nc, [&](int c) { return std::pair<std::uint64_t, ClumpId>(key[static_cast<size_t>(c)], idOf(c)); });
 }
 
 void World::Impl::reorderClumps(const std::vector<int>& order) {
@@ -189,13 +191,12 @@ void World::Impl::placeIdsInSlots(const std::vector<ClumpId>& ids_by_slot) {
 }
 
 void World::Impl::runPendingSort() {
-  if (!prepared) prepare();
   sort_pending = false;
-  reorderClumps(spaceFillingOrder());
-  rebuildNeighbours();
+  reorderClumps(spaceFillingOrder());  // the step's broad phase then builds the lists in the new slots
 }
 
-// Deferred to the next step (or checkpoint), so that queries until then see the lists they saw before.
+// Deferred to the next step, so that queries until then (contacts and their forces, energies) see the
+// lists of the last step; a checkpoint written meanwhile records the request.
 void World::sortClumps() { impl_->sort_pending = true; }
 
 }  // namespace clumpkit::dem

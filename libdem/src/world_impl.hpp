@@ -254,7 +254,7 @@ struct World::Impl {
   std::vector<int> sphere_id;     ///< per sphere slot
   std::vector<int> sphere_slot;   ///< per sphere id
   bool order_loaded = false;      ///< slots set by a checkpoint: prepare() keeps them
-  bool sort_pending = false;      ///< sortClumps() was called: sort at the next step or checkpoint
+  bool sort_pending = false;      ///< sortClumps() was called: sort at the start of the next step
   int slotOf(ClumpId id) const { return clump_slot.empty() ? id : clump_slot[static_cast<size_t>(id)]; }
   ClumpId idOf(int slot) const { return clump_id.empty() ? slot : clump_id[static_cast<size_t>(slot)]; }
   int sphereSlotOf(int id) const { return sphere_slot.empty() ? id : sphere_slot[static_cast<size_t>(id)]; }
@@ -263,7 +263,7 @@ struct World::Impl {
   std::vector<int> spaceFillingOrder() const;
   /// Moves the clump in slot order[k] to slot k, with its spheres, and carries the contact histories over.
   void reorderClumps(const std::vector<int>& order);
-  /// The sort sortClumps() asked for, with new lists at once (they hold the histories a checkpoint saves).
+  /// The sort sortClumps() asked for (start of a step).
   void runPendingSort();
   /// Puts the clumps in the slots that `ids_by_slot` (a permutation of the ids) gives (checkpoints).
   void placeIdsInSlots(const std::vector<ClumpId>& ids_by_slot);

@@ -150,13 +150,21 @@ TEST(ClumpOrder, SortingInMidRunCarriesEveryHistory) {
 }
 
 // The order is part of the state: a checkpoint written after a sort restarts in that order, bit for bit,
-// and a sort asked for just before the checkpoint is made before it is written.
+// and one written after a sort was asked for makes that sort at its next step, as the run it came from.
 TEST(ClumpOrder, CheckpointsKeepTheOrder) {
   auto a = makeBoxScene(scene(true, true));
   for (int s = 0; s < 500; ++s) a.step();
+  auto forceSum = [](const dem::World& w) {
+    double sum = 0.0;
+    for (const auto& c : w.contacts()) sum += c.force.norm();
+    return sum;
+  };
+  const double before = forceSum(a);
+  ASSERT_GT(before, 0.0);
   a.sortClumps();
   std::stringstream file;
   a.saveCheckpoint(file);
+  EXPECT_EQ(forceSum(a), before) << "the request or the checkpoint changed the contacts a query sees";
   auto b = makeBoxScene(scene(true, true));
   b.loadCheckpoint(file);
   EXPECT_EQ(stateHash(a), stateHash(b));

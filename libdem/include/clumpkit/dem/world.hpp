@@ -259,7 +259,7 @@ class World {
 
   /// Stores the clumps in memory again along a space-filling curve (Morton order of their centres in a
   /// cube around the scene), keeping their ids and contact histories; done at the start of the next step
-  /// (or by saveCheckpoint, which then records the new order). Worth calling when the scene has moved far
+  /// (a checkpoint written before it records the request). Worth calling when the scene has moved far
   /// from where it was sorted (a poured column that has settled). The order is a function of the
   /// positions alone, so a run that sorts at the same steps is the same on any number of threads, but the
   /// sums then add in a new order: the trajectory changes in its last bits from that step on.
