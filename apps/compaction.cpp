@@ -243,12 +243,16 @@ class PlacementGrid {
   std::vector<double> radii_;
 };
 
-/// Places the stones without overlap (of their bounding spheres) in a tall column inside the mould, in a
-/// seeded random order of sizes, at random positions. Returns the centre positions. The random order makes
-/// a mixed column, as a laboratory pours a mixed batch; placing the largest first would build a column
-/// graded from coarse at the bottom to fine at the top.
-std::vector<Vec3> placeStones(const std::vector<Stone>& stones, double mould_radius, std::mt19937_64& rng,
-                              double* column_top) {
+/// Places the stones without overlap of their member spheres (in their given orientations) in a tall
+/// column inside the mould, in a seeded random order of sizes, at random positions. Returns the centre
+/// positions. The random order makes a mixed column, as a laboratory pours a mixed batch; placing the
+/// largest first would build a column graded from coarse at the bottom to fine at the top. Testing the
+/// member spheres rather than bounding spheres lets elongated and flat stones nest: the column comes out
+/// denser and shorter, and the settling, most of which is the fall, shorter with it.
+std::vector<Vec3> placeStones(const std::vector<Stone>& stones,
+                              const std::vector<std::vector<dem::SphereDef>>& members,
+                              const std::vector<Eigen::Quaterniond>& orientations, double mould_radius,
+                              std::mt19937_64& rng, double* column_top) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<size_t> order(stones.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
@@ -257,24 +261,41 @@ std::vector<Vec3> placeStones(const std::vector<Stone>& stones, double mould_rad
     const size_t k = std::min(i - 1, static_cast<size_t>(u(rng) * static_cast<double>(i)));
     std::swap(order[i - 1], order[k]);
   }
-  double max_bound = 0.0;
+  double max_bound = 0.0, max_member = 0.0;
   for (const auto& s : stones) max_bound = std::max(max_bound, s.bound_m);
-  PlacementGrid grid(2.0 * max_bound);
+  for (const auto& m : members)
+    for (const auto& sp : m) max_member = std::max(max_member, sp.radius);
+  constexpr double kClearance = 1.02;  // member radii are grown by 2 % for the test: no contact at t = 0
+  PlacementGrid grid(2.0 * kClearance * max_member);
   std::vector<Vec3> positions(stones.size(), Vec3::Zero());
+  std::vector<Vec3> world_members;
   double top = 0.0;
   double floor_z = 0.0;  // rises as layers fill so that tries concentrate near the current top
   for (size_t n = 0; n < order.size(); ++n) {
-    const Stone& s = stones[order[n]];
-    const double reach = mould_radius - s.bound_m * 1.02;
+    const size_t id = order[n];
+    const Stone& s = stones[id];
+    const auto& body = members[id];
+    const Eigen::Matrix3d rot = orientations[id].toRotationMatrix();
+    // The bounding sphere keeps the stone inside the mould and above the bottom platen.
+    const double reach = mould_radius - s.bound_m * kClearance;
     if (reach <= 0.0) throw InputError("a stone's bounding sphere does not fit the mould");
     bool placed = false;
     for (int attempt = 0; !placed; ++attempt) {
       const double layer = 4.0 * max_bound;
       const double rr = reach * std::sqrt(u(rng)), phi = 2.0 * M_PI * u(rng);
-      const Vec3 p(rr * std::cos(phi), rr * std::sin(phi), floor_z + s.bound_m * 1.02 + layer * u(rng));
-      if (grid.fits(p, s.bound_m * 1.02)) {
-        grid.add(p, s.bound_m);
-        positions[order[n]] = p;
+      const Vec3 p(rr * std::cos(phi), rr * std::sin(phi), floor_z + s.bound_m * kClearance + layer * u(rng));
+      world_members.clear();
+      bool fits = true;
+      for (const auto& sp : body) {
+        world_members.push_back(p + rot * sp.center);
+        if (!grid.fits(world_members.back(), sp.radius * kClearance)) {
+          fits = false;
+          break;
+        }
+      }
+      if (fits) {
+        for (size_t k = 0; k < body.size(); ++k) grid.add(world_members[k], body[k].radius * kClearance);
+        positions[id] = p;
         top = std::max(top, p.z() + s.bound_m);
         placed = true;
       } else if (attempt % 200 == 199) {
@@ -496,7 +517,8 @@ struct CompactionCheckpoint {
 // drift arithmetic of 2026-12-17; a version-1 checkpoint would not continue bit for bit under any of them.
 // Version 3: the settled-specimen checkpoint, the mixed poured column and libdem's pair torques of the same
 // day's second session.
-// Version 4: libdem stores the clumps in its own order (sorted at the first step and after settling).
+// Version 4: libdem stores the clumps in its own order (sorted at the first step and after settling),
+// and the column is poured testing member spheres, not bounding spheres.
 constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 4";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
 constexpr const char* kSettledCheckpointFile = "settled.bin";
@@ -695,9 +717,18 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   wall_material.friction = 0.0;  // mould walls are lubricated/smooth in the lab
   const dem::MaterialId steel = world.addMaterial(wall_material);
   double column_top = 0.0;
-  const std::vector<Vec3> positions = placeStones(stones, mould_radius, rng, &column_top);
   std::vector<Eigen::Quaterniond> orientations;
   for (size_t i = 0; i < stones.size(); ++i) orientations.push_back(randomOrientation(rng));
+  // Member spheres of each stone about its centre of mass, in metres (template frame, like its shape).
+  std::vector<std::vector<dem::SphereDef>> members(stones.size());
+  for (size_t i = 0; i < stones.size(); ++i) {
+    const Stone& s = stones[i];
+    const TemplateShape& t = library[static_cast<size_t>(s.size_class)][static_cast<size_t>(s.shape)];
+    for (const auto& sp : t.spheres)
+      members[i].push_back({(sp.center - t.mass.centroid) * s.scale, sp.radius * s.scale});
+  }
+  const std::vector<Vec3> positions =
+      placeStones(stones, members, orientations, mould_radius, rng, &column_top);
   // Clumps (and so their member spheres) are numbered bottom to top, the order of spheres_final.csv.
   // In memory libdem keeps them along a space-filling curve of its own (World::sortClumps).
   std::vector<size_t> bottom_up(stones.size());
@@ -710,8 +741,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     const TemplateShape& t = library[static_cast<size_t>(s.size_class)][static_cast<size_t>(s.shape)];
     dem::ClumpShapeDef shape;
     shape.name = t.name;
-    for (const auto& sp : t.spheres)
-      shape.spheres.push_back({(sp.center - t.mass.centroid) * s.scale, sp.radius * s.scale});
+    shape.spheres = members[i];
     shape.volume = s.volume_m3;
     shape.centroid = Vec3::Zero();
     shape.inertia_per_density = t.mass.inertia * std::pow(s.scale, 5);
