@@ -74,7 +74,8 @@ std::vector<int> World::Impl::spaceFillingOrder() const {
   }
   // Equal keys (centres within 2^-21 of the extent) go by id, so the order does not depend on the slots
   // the clumps held before.
-  return sortedBy(nc, [&](int c) { return std::pair<std::uint64_t, ClumpId>(key[static_cast<size_t>(c)], idOf(c)); });
+  return sortedBy(
+      nc, [&](int c) { return std::pair<std::uint64_t, ClumpId>(key[static_cast<size_t>(c)], idOf(c)); });
 }
 
 void World::Impl::reorderClumps(const std::vector<int>& order) {

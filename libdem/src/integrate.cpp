@@ -273,38 +273,40 @@ void World::Impl::placeMembers(int c, const Rotor& q) {
 // storage order), and four-in-a-row lanes then fell back to one clump at a time (measured 5 % of a falling
 // step). A unit never straddles two threads, so the lanes are the same on any number of threads.
 void World::Impl::kickDriftPlace() {
+  clumps_past_skin = split.run(numUnits(), threads, [&](int u0, int u1) { return kickDriftUnits(u0, u1); });
+  moveWalls();
+}
+
+int World::Impl::kickDriftUnits(int u0, int u1) {
   const double half = 0.5 * dt;
   constexpr int N = kDriftLanes;
-  clumps_past_skin = split.run(numUnits(), threads, [&](int u0, int u1) {
-    int past = 0;
-    for (int u = u0; u < u1; ++u) {
-      const int c0 = unitFirstClump(u), c1 = unitFirstClump(u + 1);
-      Rotor q[kClumpUnit];
-      int lane[kClumpUnit];
-      int lanes = 0;
-      for (int c = c0; c < c1; ++c) {
-        kickClump(c, half);
-        if (splitsFreeRotation(c)) lane[lanes++] = c;
-      }
-      bool drifted[kClumpUnit] = {};
-      Rotor lane_q[N];
-      for (int a = 0; a + N <= lanes; a += N) {
-        driftSplit<N>(*this, lane + a, lane_q);
-        for (int k = 0; k < N; ++k) {
-          q[lane[a + k] - c0] = lane_q[k];
-          drifted[lane[a + k] - c0] = true;
-        }
-      }
-      for (int c = c0; c < c1; ++c)
-        if (!drifted[c - c0]) q[c - c0] = driftClump(c);  // the rest, and a lane's leftover clumps
-      for (int c = c0; c < c1; ++c) {
-        placeMembers(c, q[c - c0]);
-        past += movedPastSkin(c) ? 1 : 0;
+  int past = 0;
+  for (int u = u0; u < u1; ++u) {
+    const int c0 = unitFirstClump(u), c1 = unitFirstClump(u + 1);
+    Rotor q[kClumpUnit];
+    int lane[kClumpUnit];
+    int lanes = 0;
+    for (int c = c0; c < c1; ++c) {
+      kickClump(c, half);
+      if (splitsFreeRotation(c)) lane[lanes++] = c;
+    }
+    bool drifted[kClumpUnit] = {};
+    Rotor lane_q[N];
+    for (int a = 0; a + N <= lanes; a += N) {
+      driftSplit<N>(*this, lane + a, lane_q);
+      for (int k = 0; k < N; ++k) {
+        q[lane[a + k] - c0] = lane_q[k];
+        drifted[lane[a + k] - c0] = true;
       }
     }
-    return past;
-  });
-  moveWalls();
+    for (int c = c0; c < c1; ++c)
+      if (!drifted[c - c0]) q[c - c0] = driftClump(c);  // the rest, and a lane's leftover clumps
+    for (int c = c0; c < c1; ++c) {
+      placeMembers(c, q[c - c0]);
+      past += movedPastSkin(c) ? 1 : 0;
+    }
+  }
+  return past;
 }
 
 void World::Impl::updateSpheres() {

@@ -346,22 +346,32 @@ BlockFn pickFriction(bool friction, bool rolling, bool damping, bool mastic) {
 
 }  // namespace
 
-void World::Impl::computeContactForces(StepStats& stats) {
-  // The kernel is chosen once per call from what the scene turns on.
-  const BlockFn kernel = any_hertz
-                             ? pickFriction<HertzLaw>(any_friction, any_rolling, any_damping, any_mastic)
+void World::Impl::startContacts() {
+  // The kernel is chosen once per step from what the scene turns on.
+  contact_kernel = any_hertz ? pickFriction<HertzLaw>(any_friction, any_rolling, any_damping, any_mastic)
                              : pickFriction<LinearLaw>(any_friction, any_rolling, any_damping, any_mastic);
-  // One block of totals per clump unit, combined in block order below: the same bits for any split.
-  const int nblocks = numUnits();
-  block_totals.assign(static_cast<size_t>(nblocks), BlockTotals{});
-  split.run(nblocks, threads, [&](int b0, int b1) {
-    for (int b = b0; b < b1; ++b) {
-      BlockTotals local;
-      kernel(*this, unitFirstSphere(b), unitFirstSphere(b + 1), local);
-      block_totals[static_cast<size_t>(b)] = local;
-    }
+  // One block of totals per clump unit, combined in block order: the same bits for any split.
+  block_totals.assign(static_cast<size_t>(numUnits()), BlockTotals{});
+}
+
+void World::Impl::contactUnits(int b0, int b1) {
+  for (int b = b0; b < b1; ++b) {
+    BlockTotals local;
+    contact_kernel(*this, unitFirstSphere(b), unitFirstSphere(b + 1), local);
+    block_totals[static_cast<size_t>(b)] = local;
+  }
+}
+
+void World::Impl::computeContactForces(StepStats& stats) {
+  startContacts();
+  split.run(numUnits(), threads, [&](int b0, int b1) {
+    contactUnits(b0, b1);
     return 0;
   });
+  finishContacts(stats);
+}
+
+void World::Impl::finishContacts(StepStats& stats) {
   BlockTotals total;
   for (const auto& t : block_totals) {
     total.dissipated_damping += t.dissipated_damping;
@@ -439,23 +449,35 @@ void World::Impl::reduceClump(int c) {
   torque[c] = t;
 }
 
+void World::Impl::startReduce() {
+  if (any_local_damping) clump_loss.assign(static_cast<size_t>(numClumps()), 0.0);
+}
+
+int World::Impl::reduceKickUnits(int u0, int u1, double kick_dt) {
+  int bad = 0;
+  for (int c = unitFirstClump(u0); c < unitFirstClump(u1); ++c) {
+    reduceClump(c);
+    kickClump(c, kick_dt);
+    bad += finiteState(c) ? 0 : 1;
+  }
+  return bad;
+}
+
 void World::Impl::reduceForces(double kick_dt) {
   const int nc = numClumps();
-  if (any_local_damping) clump_loss.assign(static_cast<size_t>(nc), 0.0);
+  startReduce();
   if (kick_dt > 0.0) {
-    nonfinite_clumps = split.run(numUnits(), threads, [&](int u0, int u1) {
-      int bad = 0;
-      for (int c = unitFirstClump(u0); c < unitFirstClump(u1); ++c) {
-        reduceClump(c);
-        kickClump(c, kick_dt);
-        bad += finiteState(c) ? 0 : 1;
-      }
-      return bad;
-    });
+    nonfinite_clumps =
+        split.run(numUnits(), threads, [&](int u0, int u1) { return reduceKickUnits(u0, u1, kick_dt); });
   } else {
     parallelFor(nc, threads, [&](int c) { reduceClump(c); });
     nonfinite_clumps = -1;
   }
+  finishReduce();
+}
+
+void World::Impl::finishReduce() {
+  const int nc = numClumps();
   if (any_local_damping)
     for (int c = 0; c < nc; ++c) dissipated_damping += clump_loss[c];
 

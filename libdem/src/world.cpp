@@ -524,32 +524,88 @@ StepStats World::step() {
   if (m.sort_pending) m.runPendingSort();
   StepStats stats;
   const auto t0 = Clock::now();
-  m.kickDriftPlace();  // kick (dt/2), drift, member spheres refreshed; walls move
-  const auto t1 = Clock::now();
-  if (m.needsRebuild()) {  // broad phase
-    m.rebuildNeighbours();
-    stats.rebuilt_neighbours = true;
-    ++m.times.rebuilds;
+  double fused_times[2] = {0.0, 0.0};  // kick-drift and contacts, when fused
+  const FusedStep fused = m.threads > 1 ? m.fusedStep(fused_times) : FusedStep::NotRun;
+  auto reduce_start = t0;
+  if (fused == FusedStep::Done) {
+    // kick, drift, narrow phase and force sums with the second kick, in one parallel region
+    m.finishContacts(stats);
+    m.finishReduce();
+    m.times.integrate += fused_times[0];
+    m.times.contacts += fused_times[1];
+  } else {
+    if (fused == FusedStep::NotRun) m.kickDriftPlace();  // kick (dt/2), drift, member spheres; walls move
+    const auto t1 = Clock::now();
+    if (fused == FusedStep::RebuildDue || m.needsRebuild()) {  // broad phase
+      m.rebuildNeighbours();
+      stats.rebuilt_neighbours = true;
+      ++m.times.rebuilds;
+    }
+    const auto t2 = Clock::now();
+    m.computeContactForces(stats);  // narrow phase and contact laws
+    reduce_start = Clock::now();
+    m.reduceForces(0.5 * m.dt);  // forces per clump, then the second kick (dt/2) in the same pass
+    m.times.integrate += seconds(t0, t1);
+    m.times.broad_phase += seconds(t1, t2);
+    m.times.contacts += seconds(t2, reduce_start);
   }
-  const auto t2 = Clock::now();
-  m.computeContactForces(stats);  // narrow phase and contact laws
-  const auto t3 = Clock::now();
-  m.reduceForces(0.5 * m.dt);  // forces per clump, then the second kick (dt/2) in the same pass
   m.updateServos();
   m.split.learn();
   ++m.step;
   m.time = static_cast<double>(m.step) * m.dt;
   m.checkFinite(stats);
   const auto t4 = Clock::now();
-  m.times.integrate += seconds(t0, t1);
-  m.times.broad_phase += seconds(t1, t2);
-  m.times.contacts += seconds(t2, t3);
-  m.times.reduce += seconds(t3, t4);
+  m.times.reduce += fused == FusedStep::Done ? seconds(t0, t4) - fused_times[0] - fused_times[1]
+                                             : seconds(reduce_start, t4);
   stats.step = m.step;
   if (stats.bad_clump >= 0) stats.bad_clump = m.idOf(stats.bad_clump);
   stats.excessive_overlap = stats.max_overlap_ratio > m.def.max_overlap_ratio;
   m.last_stats = stats;
   return stats;
+}
+
+// With threads, a step that rebuilds no lists runs its three per-clump stages in one parallel region,
+// with barriers between them, instead of one region each: on the 2-core VM each fork and join cost
+// 3-4 us, about 15 % of a 1,000-clump step. Each thread takes the same ranges in every stage (ThreadSplit),
+// so the work and its bits are those of the stages run one by one.
+FusedStep World::Impl::fusedStep(double (&stage)[2]) {
+  if (!split.begin(numUnits(), threads)) return FusedStep::NotRun;
+  const double half = 0.5 * dt;
+  startContacts();
+  startReduce();
+  int past = 0, bad = 0;
+  bool rebuild = false;
+  double t1 = 0.0, t2 = 0.0;
+  const double t0 = omp_get_wtime();
+#pragma omp parallel num_threads(threads) reduction(+ : bad)
+  {
+    const int mine = split.runShare([&](int u0, int u1) { return kickDriftUnits(u0, u1); });
+#pragma omp atomic
+    past += mine;
+#pragma omp barrier
+#pragma omp single
+    {
+      clumps_past_skin = past;
+      moveWalls();
+      rebuild = needsRebuild();
+      t1 = omp_get_wtime();
+    }
+    if (!rebuild) {
+      split.runShare([&](int b0, int b1) {
+        contactUnits(b0, b1);
+        return 0;
+      });
+#pragma omp barrier
+#pragma omp master
+      t2 = omp_get_wtime();
+      bad += split.runShare([&](int u0, int u1) { return reduceKickUnits(u0, u1, half); });
+    }
+  }
+  stage[0] = t1 - t0;
+  if (rebuild) return FusedStep::RebuildDue;
+  nonfinite_clumps = bad;
+  stage[1] = t2 - t1;
+  return FusedStep::Done;
 }
 
 double World::timeStep() const {

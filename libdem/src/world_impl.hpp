@@ -161,6 +161,11 @@ class ThreadSplit {
   /// fewer than four units.
   template <class F>
   int run(int units, int threads, F&& f);
+  /// For stages fused in one parallel region of `threads`: begin() plans the split (false when the stage
+  /// would run serially); then each thread of the region calls runShare for its ranges, as run does.
+  bool begin(int units, int threads);
+  template <class F>
+  int runShare(F&& f);
   /// Moves the split towards equal times for the time measured since the last call.
   void learn();
   /// The order in which the threads take the units (a permutation of [0, units)): thread 0 the first
@@ -181,35 +186,49 @@ class ThreadSplit {
   std::vector<double> busy_;   ///< seconds thread t spent in its ranges since the last learn()
 };
 
-template <class F>
-int ThreadSplit::run(int units, int threads, F&& f) {
-  if (threads <= 1 || units < 4) return static_cast<int>(f(0, units));
+inline bool ThreadSplit::begin(int units, int threads) {
+  if (threads <= 1 || units < 4) return false;
   if (units != units_ || static_cast<int>(share_.size()) != threads) plan(units, threads);
+  return true;
+}
+
+template <class F>
+int ThreadSplit::runShare(F&& f) {
+  // A team smaller than asked for runs the ranges round-robin.
+  const int team = omp_get_num_threads();
+  const int threads = static_cast<int>(share_.size());
+  const bool ordered = static_cast<int>(order_.size()) == units_;
   int total = 0;
-#pragma omp parallel num_threads(threads) reduction(+ : total)
-  {
-    // A team smaller than asked for runs the ranges round-robin.
-    const int team = omp_get_num_threads();
-    const bool ordered = static_cast<int>(order_.size()) == units;
-    for (int r = omp_get_thread_num(); r < threads; r += team) {
-      const double t0 = omp_get_wtime();
-      const int p0 = bounds_[static_cast<size_t>(r)], p1 = bounds_[static_cast<size_t>(r) + 1];
-      if (!ordered) {
-        total += static_cast<int>(f(p0, p1));
-      } else {
-        for (int p = p0; p < p1;) {
-          int q = p + 1;
-          while (q < p1 && order_[static_cast<size_t>(q)] == order_[static_cast<size_t>(q) - 1] + 1) ++q;
-          total +=
-              static_cast<int>(f(order_[static_cast<size_t>(p)], order_[static_cast<size_t>(q) - 1] + 1));
-          p = q;
-        }
+  for (int r = omp_get_thread_num(); r < threads; r += team) {
+    const double t0 = omp_get_wtime();
+    const int p0 = bounds_[static_cast<size_t>(r)], p1 = bounds_[static_cast<size_t>(r) + 1];
+    if (!ordered) {
+      total += static_cast<int>(f(p0, p1));
+    } else {
+      for (int p = p0; p < p1;) {
+        int q = p + 1;
+        while (q < p1 && order_[static_cast<size_t>(q)] == order_[static_cast<size_t>(q) - 1] + 1) ++q;
+        total += static_cast<int>(f(order_[static_cast<size_t>(p)], order_[static_cast<size_t>(q) - 1] + 1));
+        p = q;
       }
-      busy_[static_cast<size_t>(r)] += omp_get_wtime() - t0;
     }
+    busy_[static_cast<size_t>(r)] += omp_get_wtime() - t0;
   }
   return total;
 }
+
+template <class F>
+int ThreadSplit::run(int units, int threads, F&& f) {
+  if (!begin(units, threads)) return static_cast<int>(f(0, units));
+  int total = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : total)
+  total += runShare(f);
+  return total;
+}
+
+/// What World::Impl::fusedStep did: nothing (serial split), the kick-drift only (a rebuild is due before
+/// the contacts), or the whole step up to the serial tails.
+enum class FusedStep { NotRun, RebuildDue, Done };
 
 /// The automatic Verlet skin (WorldDef::verlet_skin <= 0), in units of the smallest sphere radius: where it
 /// starts, and the range it moves in (broad_phase.cpp, adaptSkin).
@@ -358,7 +377,8 @@ struct World::Impl {
   bool splitsFreeRotation(int c) const;
   void placeMembers(int c);
   void placeMembers(int c, const Rotor& orientation);
-  void kickDriftPlace();  ///< first half kick, drift, member-sphere refresh; then the walls move
+  void kickDriftPlace();               ///< first half kick, drift, member-sphere refresh; then the walls move
+  int kickDriftUnits(int u0, int u1);  ///< kickDriftPlace's work on units [u0, u1); returns clumps past skin
   void updateSpheres();
   bool movedPastSkin(int c) const;  ///< clump c may have moved a sphere by half the skin since the rebuild
   bool needsRebuild() const;
@@ -393,9 +413,20 @@ struct World::Impl {
   bool skinShrinkPays() const;  ///< auto skin: rebuilding now with a thinner skin saves more than it costs
 
   // narrow phase and contact forces (narrow_phase.cpp)
-  void computeContactForces(StepStats& stats);
+  void computeContactForces(StepStats& stats);  ///< startContacts, contactUnits on all units, finishContacts
+  void startContacts();
+  void contactUnits(int b0, int b1);
+  void finishContacts(StepStats& stats);  ///< totals of the blocks, in block order
+  using ContactKernel = void (*)(Impl&, int, int, BlockTotals&);
+  ContactKernel contact_kernel = nullptr;  ///< chosen by startContacts from what the scene turns on
   void reduceClump(int c);
   void reduceForces(double kick_dt);  ///< per-clump sums (then a kick of kick_dt if > 0), wall totals
+  void startReduce();
+  int reduceKickUnits(int u0, int u1, double kick_dt);  ///< returns the clumps left non-finite
+  void finishReduce();                                  ///< local damping losses, wall totals
+  /// One step's kick-drift, contacts and force sums in a single parallel region (world.cpp), when the
+  /// split runs in parallel and no rebuild falls due; stage gets the seconds of the first two stages.
+  FusedStep fusedStep(double (&stage)[2]);
 
   // walls (walls.cpp)
   void moveWalls();
