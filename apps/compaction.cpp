@@ -252,7 +252,7 @@ class PlacementGrid {
 std::vector<Vec3> placeStones(const std::vector<Stone>& stones,
                               const std::vector<std::vector<dem::SphereDef>>& members,
                               const std::vector<Eigen::Quaterniond>& orientations, double mould_radius,
-                              std::mt19937_64& rng, double* column_top) {
+                              double bond_gap, std::mt19937_64& rng, double* column_top) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<size_t> order(stones.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
@@ -265,8 +265,12 @@ std::vector<Vec3> placeStones(const std::vector<Stone>& stones,
   for (const auto& s : stones) max_bound = std::max(max_bound, s.bound_m);
   for (const auto& m : members)
     for (const auto& sp : m) max_member = std::max(max_member, sp.radius);
-  constexpr double kClearance = 1.02;  // member radii are grown by 2 % for the test: no contact at t = 0
-  PlacementGrid grid(2.0 * kClearance * max_member);
+  // Member radii are grown by 2 % for the test, so no stones touch at t = 0, and by half the mastic film,
+  // so no bonds form in the air (bond_gap = 0 without mastic).
+  constexpr double kClearance = 1.02;
+  const double film = 0.5 * bond_gap;
+  auto grown = [&](double r) { return r * kClearance + film; };
+  PlacementGrid grid(2.0 * grown(max_member));
   std::vector<Vec3> positions(stones.size(), Vec3::Zero());
   std::vector<Vec3> world_members;
   double top = 0.0;
@@ -277,7 +281,7 @@ std::vector<Vec3> placeStones(const std::vector<Stone>& stones,
     const auto& body = members[id];
     const Eigen::Matrix3d rot = orientations[id].toRotationMatrix();
     // The bounding sphere keeps the stone inside the mould and above the bottom platen.
-    const double reach = mould_radius - s.bound_m * kClearance;
+    const double reach = mould_radius - s.bound_m * kClearance - film;
     if (reach <= 0.0) throw InputError("a stone's bounding sphere does not fit the mould");
     bool placed = false;
     for (int attempt = 0; !placed; ++attempt) {
@@ -288,13 +292,13 @@ std::vector<Vec3> placeStones(const std::vector<Stone>& stones,
       bool fits = true;
       for (const auto& sp : body) {
         world_members.push_back(p + rot * sp.center);
-        if (!grid.fits(world_members.back(), sp.radius * kClearance)) {
+        if (!grid.fits(world_members.back(), grown(sp.radius))) {
           fits = false;
           break;
         }
       }
       if (fits) {
-        for (size_t k = 0; k < body.size(); ++k) grid.add(world_members[k], body[k].radius * kClearance);
+        for (size_t k = 0; k < body.size(); ++k) grid.add(world_members[k], grown(body[k].radius));
         positions[id] = p;
         top = std::max(top, p.z() + s.bound_m);
         placed = true;
@@ -517,9 +521,9 @@ struct CompactionCheckpoint {
 // drift arithmetic of 2026-12-17; a version-1 checkpoint would not continue bit for bit under any of them.
 // Version 3: the settled-specimen checkpoint, the mixed poured column and libdem's pair torques of the same
 // day's second session.
-// Version 4: libdem stores the clumps in its own order (sorted at the first step and after settling),
-// and the column is poured testing member spheres, not bounding spheres.
-constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 4";
+// Version 4: libdem stores the clumps in its own order (sorted at the first step and after settling).
+// Version 5: the column is poured testing member spheres, not bounding spheres (other stones per clump id).
+constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 5";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
 constexpr const char* kSettledCheckpointFile = "settled.bin";
 constexpr double kPlatenMaxSpeed = 0.2;  ///< m/s: the servo platen's speed cap
@@ -727,8 +731,9 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     for (const auto& sp : t.spheres)
       members[i].push_back({(sp.center - t.mass.centroid) * s.scale, sp.radius * s.scale});
   }
-  const std::vector<Vec3> positions =
-      placeStones(stones, members, orientations, mould_radius, rng, &column_top);
+  const std::vector<Vec3> positions = placeStones(
+      stones, members, orientations, mould_radius,
+      config.mastic.def.model == dem::MasticModel::None ? 0.0 : config.mastic.def.gap, rng, &column_top);
   // Clumps (and so their member spheres) are numbered bottom to top, the order of spheres_final.csv.
   // In memory libdem keeps them along a space-filling curve of its own (World::sortClumps).
   std::vector<size_t> bottom_up(stones.size());
