@@ -86,6 +86,7 @@ void World::Impl::reorderClumps(const std::vector<int>& order) {
   std::vector<int> new_first(static_cast<size_t>(nc));
   std::vector<int> sphere_to(static_cast<size_t>(ns));  ///< new slot of each old sphere slot
   std::vector<int> sphere_from(static_cast<size_t>(ns));
+  std::vector<ClumpId> new_sph_clump(static_cast<size_t>(ns));
   int at = 0;
   for (int k = 0; k < nc; ++k) {
     const int o = order[static_cast<size_t>(k)];
@@ -94,6 +95,7 @@ void World::Impl::reorderClumps(const std::vector<int>& order) {
     for (int m = 0; m < count; ++m) {
       sphere_to[static_cast<size_t>(clump_first[static_cast<size_t>(o)] + m)] = at + m;
       sphere_from[static_cast<size_t>(at + m)] = clump_first[static_cast<size_t>(o)] + m;
+      new_sph_clump[static_cast<size_t>(at + m)] = k;
     }
     at += count;
   }
@@ -109,11 +111,7 @@ void World::Impl::reorderClumps(const std::vector<int>& order) {
   permute(sph_pos, sphere_from);
   permute(sph_rad, sphere_from);
   clump_first = std::move(new_first);
-  for (int k = 0; k < nc; ++k) {
-    const int count = shapes[static_cast<size_t>(clump_shape[static_cast<size_t>(k)])].count;
-    for (int m = 0; m < count; ++m)
-      sph_clump[static_cast<size_t>(clump_first[static_cast<size_t>(k)] + m)] = k;
-  }
+  sph_clump = std::move(new_sph_clump);
 
   bool identity = true;
   for (int k = 0; k < nc && identity; ++k) identity = ids[static_cast<size_t>(k)] == k;

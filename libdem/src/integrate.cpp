@@ -268,15 +268,15 @@ void World::Impl::placeMembers(int c, const Rotor& q) {
   }
 }
 
-// Clumps that need the splitting are gathered into lanes within each unit, not taken four in a row: while a
-// scene starts moving, spinning and still clumps mix in every stretch of memory that follows space (the
-// storage order), and four-in-a-row lanes then fell back to one clump at a time (measured 5 % of a falling
-// step). A unit never straddles two threads, so the lanes are the same on any number of threads.
 void World::Impl::kickDriftPlace() {
   clumps_past_skin = split.run(numUnits(), threads, [&](int u0, int u1) { return kickDriftUnits(u0, u1); });
   moveWalls();
 }
 
+// Clumps that need the splitting are gathered into lanes within each unit, not taken four in a row: while a
+// scene starts moving, spinning and still clumps mix in every stretch of memory that follows space (the
+// storage order), and four-in-a-row lanes then fell back to one clump at a time (measured 5 % of a falling
+// step). A unit never straddles two threads, so the lanes are the same on any number of threads.
 int World::Impl::kickDriftUnits(int u0, int u1) {
   const double half = 0.5 * dt;
   constexpr int N = kDriftLanes;

@@ -565,9 +565,9 @@ StepStats World::step() {
 }
 
 // With threads, a step that rebuilds no lists runs its three per-clump stages in one parallel region,
-// with barriers between them, instead of one region each: on the 2-core VM each fork and join cost
-// 3-4 us, about 15 % of a 1,000-clump step. Each thread takes the same ranges in every stage (ThreadSplit),
-// so the work and its bits are those of the stages run one by one.
+// with barriers between them, instead of one region each: 1-3 % faster on the 2-core VM (a barrier costs
+// nearly what a fork and join does; RESULTS.md). Each thread takes the same ranges in every stage
+// (ThreadSplit), so the work and its bits are those of the stages run one by one.
 FusedStep World::Impl::fusedStep(double (&stage)[2]) {
   if (!split.begin(numUnits(), threads)) return FusedStep::NotRun;
   const double half = 0.5 * dt;
