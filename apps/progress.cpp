@@ -35,6 +35,7 @@ double Progress::elapsedSeconds() const {
 }
 
 void Progress::update(std::int64_t done, const std::string& extra) {
+  done_ = done;
   const auto now = std::chrono::steady_clock::now();
   // On a terminal the line is redrawn often; in a log file a line every few seconds is enough.
   const double min_interval = is_terminal_ ? 0.25 : 5.0;
@@ -48,8 +49,12 @@ void Progress::update(std::int64_t done, const std::string& extra) {
   // Slow stages (a gyration of a large specimen takes minutes) read better as time per unit.
   char rate_text[64];
   if (rate > 0.0 && rate < 1.0) {
+    // "classes" -> "class", "stones" -> "stone".
     std::string one = unit_;
-    if (one.size() > 1 && one.back() == 's') one.pop_back();
+    if (one.size() > 4 && one.compare(one.size() - 4, 4, "sses") == 0)
+      one.erase(one.size() - 2);
+    else if (one.size() > 1 && one.back() == 's')
+      one.pop_back();
     std::snprintf(rate_text, sizeof rate_text, "%s per %s", formatDuration(1.0 / rate).c_str(), one.c_str());
   } else {
     std::snprintf(rate_text, sizeof rate_text, "%.3g %s/s", rate, unit_.c_str());
@@ -62,8 +67,8 @@ void Progress::update(std::int64_t done, const std::string& extra) {
 
 void Progress::finish(const std::string& extra) {
   std::fprintf(stderr, "%s[%s] done: %lld %s in %s  %s\n", is_terminal_ ? "\r\033[K" : "", stage_.c_str(),
-               static_cast<long long>(total_), unit_.c_str(), formatDuration(elapsedSeconds()).c_str(),
-               extra.c_str());
+               static_cast<long long>(done_ >= 0 ? done_ : total_), unit_.c_str(),
+               formatDuration(elapsedSeconds()).c_str(), extra.c_str());
   std::fflush(stderr);
 }
 

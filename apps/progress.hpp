@@ -14,13 +14,15 @@ class Progress {
   Progress(std::string stage, std::int64_t total, std::string unit);
   /// Prints at most a few times a second (and always when done == total); `extra` is appended.
   void update(std::int64_t done, const std::string& extra = "");
-  /// Ends the line with the total elapsed time.
+  /// Ends the line with the count last passed to update (the total if none: a stage may end early, as
+  /// the settling does once the specimen is at rest) and the elapsed time.
   void finish(const std::string& extra = "");
   double elapsedSeconds() const;
 
  private:
   std::string stage_, unit_;
   std::int64_t total_;
+  std::int64_t done_ = -1;  ///< last update; -1 before the first
   std::chrono::steady_clock::time_point start_, last_print_;
   bool printed_ = false;
   bool is_terminal_ = false;

@@ -9,6 +9,13 @@ target_include_directories(clumpkit_dem PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT
                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(clumpkit_dem PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 clumpkit_target_defaults(clumpkit_dem)
+# GCC compiles a shared library's functions as replaceable at load time (ELF interposition), so a call
+# from one to another in the same file goes through the PLT and is never inlined: perf showed the
+# per-clump helpers of the step (the drift, the placement of member spheres) called that way. No one
+# interposes libdem's internals.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(clumpkit_dem PRIVATE -fno-semantic-interposition)
+endif()
 # Written at generate time so tests can check what libdem links against.
 file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/libdem_link_libraries.txt
      CONTENT "$<TARGET_PROPERTY:clumpkit_dem,LINK_LIBRARIES>\n$<TARGET_PROPERTY:clumpkit_dem,INTERFACE_LINK_LIBRARIES>\n")

@@ -17,12 +17,21 @@
 namespace clumpkit::dem {
 namespace {
 
-/// Appends the partners that `owner` has in a saved list (sorted by owner) to out.
-inline void appendSaved(const std::vector<int>& owners, const std::vector<int>& partners, int owner,
-                        std::vector<int>& out) {
-  auto k = static_cast<size_t>(std::lower_bound(owners.begin(), owners.end(), owner) - owners.begin());
-  for (; k < owners.size() && owners[k] == owner; ++k) out.push_back(partners[k]);
-}
+/// A cursor into a saved list (sorted by owner) for owners taken in ascending order.
+struct SavedCursor {
+  const std::vector<int>& owners;
+  const std::vector<int>& partners;
+  size_t k;
+  SavedCursor(const std::vector<int>& o, const std::vector<int>& p, int first_owner)
+      : owners(o),
+        partners(p),
+        k(static_cast<size_t>(std::lower_bound(o.begin(), o.end(), first_owner) - o.begin())) {}
+  /// Appends the partners that `owner` (not below the last one asked for) has to out.
+  void append(int owner, std::vector<int>& out) {
+    while (k < owners.size() && owners[k] < owner) ++k;
+    for (; k < owners.size() && owners[k] == owner; ++k) out.push_back(partners[k]);
+  }
+};
 
 /// Sorts out[begin, end) and drops repeats.
 inline void sortUnique(std::vector<int>& out, size_t begin) {
@@ -251,6 +260,7 @@ void World::Impl::rebuildNeighbours() {
     wout.clear();
     const int s0 = static_cast<int>(static_cast<long long>(ns) * chunk / nchunks);
     const int s1 = static_cast<int>(static_cast<long long>(ns) * (chunk + 1) / nchunks);
+    SavedCursor saved(old_i, old_j, s0), saved_bonds(old_bi, old_bj, s0), saved_walls(old_ws, old_ww, s0);
     for (int i = s0; i < s1; ++i) {
       const Vec3 xi = sph_pos[i];
       const double ri = sph_rad[i];
@@ -264,18 +274,27 @@ void World::Impl::rebuildNeighbours() {
           const int row = (z * ny + y) * nx;
           const int c0 = cell_start[row + std::max(0, cx - reach)];
           const int c1 = cell_start[row + std::min(nx - 1, cx + reach) + 1];
+          // Every candidate is written and kept by advancing the end: whether a candidate is another
+          // clump's, owned and near is a coin toss for the branch predictor (perf: the scan's samples sat
+          // on those branches).
+          size_t n = out.size();
+          out.resize(n + static_cast<size_t>(c1 - c0));
+          int* const keep = out.data();
           for (int k = c0; k < c1; ++k) {
             const int j = cell_items[k];
-            if (sph_clump[j] == ci || !ownsPair(i, j, sph_rad)) continue;
-            const double cut = ri + sph_rad[j] + pad;
-            if ((sph_pos[j] - xi).squaredNorm() < cut * cut) out.push_back(j);
+            const double rj = sph_rad[j];
+            const double cut = ri + rj + pad;
+            const bool near = (sph_pos[j] - xi).squaredNorm() < cut * cut;
+            keep[n] = j;
+            n += static_cast<size_t>((sph_clump[j] != ci) & ownsPair(ri, rj, i, j) & near);
           }
+          out.resize(n);
         }
       // Pairs in force at the last evaluation stay listed even when they moved apart past the skin in one
       // step, so that the narrow phase ends them as usual (a spring's released energy, a bond's loss) and
       // in pair order: the energy totals too are then the same with any skin.
-      appendSaved(old_i, old_j, i, out);
-      if (any_mastic) appendSaved(old_bi, old_bj, i, out);
+      saved.append(i, out);
+      if (any_mastic) saved_bonds.append(i, out);
       sortUnique(out, begin);
       owner_start[static_cast<size_t>(i) + 1] = static_cast<int>(out.size() - begin);
       const size_t wbegin = wout.size();
@@ -286,7 +305,7 @@ void World::Impl::rebuildNeighbours() {
         if (gap < ri + skin) wout.push_back(w);
       }
       if (!old_ws.empty()) {
-        appendSaved(old_ws, old_ww, i, wout);
+        saved_walls.append(i, wout);
         sortUnique(wout, wbegin);
       }
       wall_start[static_cast<size_t>(i) + 1] = static_cast<int>(wout.size() - wbegin);

@@ -181,6 +181,36 @@ void World::Impl::reorderClumps(const std::vector<int>& order) {
   pair_live.clear();
   dirty = true;
   split.setOrder({});
+  layoutShapes();
+}
+
+void World::Impl::layoutShapes() {
+  const int nc = numClumps();
+  std::vector<std::uint8_t> placed(shapes.size(), 0);
+  std::vector<Vec3> body;
+  std::vector<double> radius;
+  body.reserve(shape_body.size());
+  radius.reserve(shape_radius.size());
+  auto place = [&](size_t id) {
+    if (placed[id]) return;
+    placed[id] = 1;
+    ShapeData& shape = shapes[id];
+    const auto from = static_cast<std::ptrdiff_t>(shape.first);
+    shape.first = static_cast<int>(body.size());
+    body.insert(body.end(), shape_body.begin() + from, shape_body.begin() + from + shape.count);
+    radius.insert(radius.end(), shape_radius.begin() + from, shape_radius.begin() + from + shape.count);
+  };
+  for (int c = 0; c < nc; ++c) place(static_cast<size_t>(clump_shape[static_cast<size_t>(c)]));
+  for (size_t id = 0; id < shapes.size(); ++id) place(id);
+  shape_body = std::move(body);
+  shape_radius = std::move(radius);
+  clump_body.resize(static_cast<size_t>(nc));
+  clump_reach.resize(static_cast<size_t>(nc));
+  for (int c = 0; c < nc; ++c) {
+    const ShapeData& shape = shapes[static_cast<size_t>(clump_shape[static_cast<size_t>(c)])];
+    clump_body[static_cast<size_t>(c)] = shape.first;
+    clump_reach[static_cast<size_t>(c)] = shape.max_offset;
+  }
 }
 
 void World::Impl::placeIdsInSlots(const std::vector<ClumpId>& ids_by_slot) {

@@ -257,11 +257,11 @@ void World::Impl::placeMembers(int c, const Rotor& q) {
   const Vec3& inv = inv_moments[c];
   rot.apply(inv.x() * l_body[0], inv.y() * l_body[1], inv.z() * l_body[2], w);
   omega[c] = Vec3(w[0], w[1], w[2]);
-  const ShapeData& shape = shapes[static_cast<size_t>(clump_shape[c])];
   const double x = pos[c].x(), y = pos[c].y(), z = pos[c].z();
   const int first = clump_first[c];
-  const Vec3* body = shape_body.data() + shape.first;
-  for (int k = 0; k < shape.count; ++k) {
+  const int count = clumpSphereEnd(c) - first;
+  const Vec3* body = shape_body.data() + clump_body[c];
+  for (int k = 0; k < count; ++k) {
     double off[3];
     rot.apply(body[k].x(), body[k].y(), body[k].z(), off);
     sph_pos[first + k] = Vec3(x + off[0], y + off[1], z + off[2]);
@@ -313,12 +313,6 @@ void World::Impl::updateSpheres() {
   parallelFor(numClumps(), threads, [&](int c) { placeMembers(c); });
 }
 
-bool World::Impl::movedPastSkin(int c) const {
-  const double bound =
-      (pos[c] - ref_pos[c]).norm() + ref_angle[c] * shapes[static_cast<size_t>(clump_shape[c])].max_offset;
-  return !(bound <= 0.5 * skin);  // also catches NaN
-}
-
 bool World::Impl::needsRebuild() const {
   if (dirty) return true;
   if (clumps_past_skin > 0 || skinShrinkPays()) return true;
@@ -332,10 +326,6 @@ bool World::Impl::needsRebuild() const {
   for (int w = 0; w < static_cast<int>(walls.size()); ++w)
     if (!(wallMoveBound(w, box_lo - margin, box_hi + margin) <= limit)) return true;
   return false;
-}
-
-bool World::Impl::finiteState(int c) const {
-  return std::isfinite(pos[c].sum() + vel[c].sum() + ang_mom[c].sum() + orient[c].coeffs().sum());
 }
 
 void World::Impl::checkFinite(StepStats& stats) const {

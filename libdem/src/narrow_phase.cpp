@@ -408,7 +408,7 @@ void World::Impl::reduceClump(int c) {
   // Pairs out of force hold zero records (contactBlock): summing them all avoids a mispredicted branch
   // per pair, three of four pairs in a dense bed being out of contact.
   const int first = clump_first[c];
-  const int last = first + shapes[static_cast<size_t>(clump_shape[c])].count;
+  const int last = clumpSphereEnd(c);
   // Pairs the clump's spheres own, then those where it is the partner: a fixed order for any thread count.
   for (int p = owner_start[first]; p < owner_start[last]; ++p) {
     f += pair_force[p].force;

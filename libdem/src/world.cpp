@@ -471,6 +471,7 @@ void World::Impl::prepare() {
     reorderClumps(spaceFillingOrder());
     sort_pending = false;
   }
+  layoutShapes();
   prepared = true;
   updateSpheres();
   last_rebuild_step = step;  // a fresh start: the old lists say nothing about the new skin
@@ -773,6 +774,7 @@ std::size_t World::memoryBytes() const {
   total += bytes(m.pos) + bytes(m.vel) + bytes(m.ang_mom) + bytes(m.omega) + bytes(m.force) + bytes(m.torque);
   total += bytes(m.orient) + bytes(m.mass) + bytes(m.inv_mass) + bytes(m.moments) + bytes(m.inv_moments);
   total += bytes(m.rigid_axis) + bytes(m.clump_shape) + bytes(m.clump_material) + bytes(m.clump_first);
+  total += bytes(m.clump_body) + bytes(m.clump_reach);
   total += bytes(m.ref_pos) + bytes(m.ref_angle) + bytes(m.ext_force) + bytes(m.ext_torque);
   total += bytes(m.sph_pos) + bytes(m.sph_rad) + bytes(m.sph_clump);
   total += bytes(m.clump_id) + bytes(m.clump_slot) + bytes(m.sphere_id) + bytes(m.sphere_slot);

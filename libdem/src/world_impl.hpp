@@ -260,7 +260,12 @@ struct World::Impl {
   std::vector<std::int8_t> rigid_axis;  ///< drift turns rigidly about L at inv_moments(axis); -1: splitting
   std::vector<ShapeId> clump_shape;
   std::vector<MaterialId> clump_material;
-  std::vector<int> clump_first;             ///< first member sphere
+  std::vector<int> clump_first;  ///< first member sphere
+  // Copies of the clump's ShapeData::first and max_offset (layoutShapes). A compacted mixture scales every
+  // stone on its own, so each clump has a shape of its own, and once the clumps are sorted in space the
+  // steps would read shapes[] in random order.
+  std::vector<int> clump_body;              ///< first member in shape_body
+  std::vector<double> clump_reach;          ///< largest distance of a member centre from the centre of mass
   std::vector<Vec3> ref_pos;                ///< centre at the last neighbour rebuild
   std::vector<double> ref_angle;            ///< bound on the rotation angle since the last rebuild
   std::vector<Vec3> ext_force, ext_torque;  ///< empty unless setExternalLoad was used
@@ -284,6 +289,13 @@ struct World::Impl {
   void reorderClumps(const std::vector<int>& order);
   /// The sort sortClumps() asked for (start of a step).
   void runPendingSort();
+  /// Stores shape_body and shape_radius in the order the slots first use the shapes (one sweep per step
+  /// where every clump has a shape of its own), and fills clump_body and clump_reach. No effect on results.
+  void layoutShapes();
+  /// One past the last member sphere of clump c.
+  int clumpSphereEnd(int c) const {
+    return c + 1 < numClumps() ? clump_first[static_cast<size_t>(c) + 1] : numSpheres();
+  }
   /// Puts the clumps in the slots that `ids_by_slot` (a permutation of the ids) gives (checkpoints).
   void placeIdsInSlots(const std::vector<ClumpId>& ids_by_slot);
 
@@ -380,9 +392,15 @@ struct World::Impl {
   void kickDriftPlace();               ///< first half kick, drift, member-sphere refresh; then the walls move
   int kickDriftUnits(int u0, int u1);  ///< kickDriftPlace's work on units [u0, u1); returns clumps past skin
   void updateSpheres();
-  bool movedPastSkin(int c) const;  ///< clump c may have moved a sphere by half the skin since the rebuild
+  /// Clump c may have moved a sphere by half the skin since the rebuild (also true for NaN).
+  bool movedPastSkin(int c) const {
+    const double bound = (pos[c] - ref_pos[c]).norm() + ref_angle[c] * clump_reach[c];
+    return !(bound <= 0.5 * skin);
+  }
   bool needsRebuild() const;
-  bool finiteState(int c) const;
+  bool finiteState(int c) const {
+    return std::isfinite(pos[c].sum() + vel[c].sum() + ang_mom[c].sum() + orient[c].coeffs().sum());
+  }
   void checkFinite(StepStats& stats) const;
   ThreadSplit split;  ///< of the per-step loops among the threads (not state: no effect on results)
   int numUnits() const { return (numClumps() + kClumpUnit - 1) / kClumpUnit; }
@@ -444,9 +462,8 @@ struct World::Impl {
 };
 
 /// The sphere that owns a neighbour pair: the larger one, ties the lower slot (broad_phase.cpp).
-inline bool ownsPair(int i, int j, const std::vector<double>& r) {
-  return r[i] > r[j] || (r[i] == r[j] && i < j);
-}
+inline bool ownsPair(double ri, double rj, int i, int j) { return (ri > rj) | ((ri == rj) & (i < j)); }
+inline bool ownsPair(int i, int j, const std::vector<double>& r) { return ownsPair(r[i], r[j], i, j); }
 
 inline double harmonicMean(double a, double b) { return (a > 0.0 && b > 0.0) ? 2.0 * a * b / (a + b) : 0.0; }
 

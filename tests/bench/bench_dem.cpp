@@ -93,8 +93,10 @@ Quat randomRotation(std::mt19937_64& rng) {
 /// N = 1000: 10 x 10 x 10 lattice; N = 4000: 20 x 20 x 10. Open box of five planes. The clumps are numbered
 /// layer by layer (x fastest), and libdem stores them in its own space-filling order unless `sort_clumps`
 /// is false. `skin` is the Verlet skin (m): the peers' 0.5 mm by default, 0 for libdem's automatic one.
+/// `shape_per_clump` gives every clump its own copy of its template, as `clumpkit compact` gives every
+/// stone a shape of its own: the same motion, with shapes that are no longer shared in the cache.
 Scene fallingScene(int n, int threads, double restitution = 1.0, double local_damping = 0.0, double dt = 2e-6,
-                   double skin = kPeerSkin, bool sort_clumps = true) {
+                   double skin = kPeerSkin, bool sort_clumps = true, bool shape_per_clump = false) {
   const int layers = 10;
   const int side = static_cast<int>(std::lround(std::sqrt(n / layers)));
   const double box = side * kCell;
@@ -116,8 +118,9 @@ Scene fallingScene(int n, int threads, double restitution = 1.0, double local_da
   mat.local_damping = local_damping;
   const auto m = w.addMaterial(mat);
   std::vector<int> sizes;
-  for (const auto& t : makeTemplates(10, 20261213)) {
-    w.addShape(t);
+  const std::vector<dem::ClumpShapeDef> templates = makeTemplates(10, 20261213);
+  for (const auto& t : templates) {
+    if (!shape_per_clump) w.addShape(t);
     sizes.push_back(static_cast<int>(t.spheres.size()));
   }
   std::mt19937_64 rng(7);
@@ -134,9 +137,10 @@ Scene fallingScene(int n, int threads, double restitution = 1.0, double local_da
         c.velocity = Vec3(jitter(rng), jitter(rng), -1.0 + jitter(rng));
         lattice.push_back(c);
       }
-  for (const dem::ClumpDef& c : lattice) {
-    w.addClump(c);
+  for (dem::ClumpDef c : lattice) {
     scene.spheres += sizes[static_cast<size_t>(c.shape)];
+    if (shape_per_clump) c.shape = w.addShape(templates[static_cast<size_t>(c.shape)]);
+    w.addClump(c);
   }
   const std::vector<std::pair<Vec3, Vec3>> planes = {{Vec3::Zero(), Vec3::UnitX()},
                                                      {Vec3(box, 0, 0), -Vec3::UnitX()},
@@ -206,9 +210,11 @@ void BM_DenseBed(benchmark::State& state) {
   }
   // Storage 0: libdem's space-filling order (sorted at the first step, from the settled poses). 1: as
   // numbered, layer by layer: each thread's run of consecutive clumps is then a thin horizontal sheet of
-  // the bed, 10 cells wide and ~4 clumps thin, unless the threads take slabs (README, "Threads").
+  // the bed, 10 cells wide and ~4 clumps thin, unless the threads take slabs (README, "Threads"). 2: as 0,
+  // with a shape per clump (a compacted mixture's stones): the same bits as 0.
+  const auto storage = state.range(2);
   Scene scene = fallingScene(n, static_cast<int>(state.range(1)), 1.0, 0.0, 2e-6,
-                             state.range(3) == 1 ? 0.0 : kPeerSkin, state.range(2) == 0);
+                             state.range(3) == 1 ? 0.0 : kPeerSkin, storage != 1, storage == 2);
   for (int c = 0; c < scene.world->numClumps(); ++c) {
     const Pose& pose = cache[n][static_cast<size_t>(c)];
     scene.world->setPose(c, pose.x, pose.q);
@@ -235,11 +241,12 @@ void args(benchmark::internal::Benchmark* b) {
   b->Iterations(benchSteps())->Unit(benchmark::kMillisecond)->UseRealTime();
 }
 
-/// Dense bed: N, threads, storage (0 libdem's sort, 1 as numbered), skin (0 the peers' 0.5 mm, 1 automatic).
+/// Dense bed: N, threads, storage (0 libdem's sort, 1 as numbered, 2 sorted with a shape per clump), skin
+/// (0 the peers' 0.5 mm, 1 automatic).
 void bedArgs(benchmark::internal::Benchmark* b) {
   for (int n : {1000, 4000})
     for (int t : {1, 2}) {
-      for (int storage : {0, 1}) b->Args({n, t, storage, 0});
+      for (int storage : {0, 1, 2}) b->Args({n, t, storage, 0});
       b->Args({n, t, 0, 1});
     }
   b->Iterations(benchSteps())->Unit(benchmark::kMillisecond)->UseRealTime();

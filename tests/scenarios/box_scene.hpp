@@ -24,8 +24,9 @@ struct BoxSceneOptions {
   dem::MasticDef mastic;  ///< none by default
   double skin = 0.3e-3;   ///< Verlet skin, m; 0 = libdem's automatic one
   unsigned seed = 42;
-  bool sort_clumps = true;  ///< WorldDef::sort_clumps
-  double radius = 0.0;      ///< > 0: every member sphere has this radius (ties in the pair owners)
+  bool sort_clumps = true;       ///< WorldDef::sort_clumps
+  double radius = 0.0;           ///< > 0: every member sphere has this radius (ties in the pair owners)
+  bool shape_per_clump = false;  ///< each clump gets a scaled copy of its shape, as compacted stones do
 };
 
 inline dem::World makeBoxScene(const BoxSceneOptions& o) {
@@ -47,6 +48,7 @@ inline dem::World makeBoxScene(const BoxSceneOptions& o) {
   const auto m = w.addMaterial(mat);
   std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::vector<dem::ClumpShapeDef> shapes;
   for (int t = 0; t < 6; ++t) {
     dem::ClumpShapeDef shape;
     const int n = 3 + t % 4;
@@ -54,7 +56,8 @@ inline dem::World makeBoxScene(const BoxSceneOptions& o) {
       shape.spheres.push_back(
           {Vec3(1.2e-3 * k, 0.8e-3 * std::sin(1.7 * k + t), 0.6e-3 * std::cos(2.3 * k * t)),
            o.radius > 0.0 ? o.radius + 0.0 * uni(rng) : 1e-3 + 0.8e-3 * uni(rng)});
-    w.addShape(shape);
+    if (!o.shape_per_clump) w.addShape(shape);
+    shapes.push_back(shape);
   }
   const int side = static_cast<int>(std::ceil(std::sqrt(o.clumps / 4.0)));
   const double cell = 9e-3, box = side * cell;
@@ -62,6 +65,15 @@ inline dem::World makeBoxScene(const BoxSceneOptions& o) {
     const int i = c % side, j = (c / side) % side, k = c / (side * side);
     dem::ClumpDef d;
     d.shape = static_cast<int>(rng() % 6);
+    if (o.shape_per_clump) {
+      dem::ClumpShapeDef scaled = shapes[static_cast<size_t>(d.shape)];
+      const double f = 0.85 + 0.02 * (c % 8);
+      for (auto& sphere : scaled.spheres) {
+        sphere.center *= f;
+        sphere.radius *= f;
+      }
+      d.shape = w.addShape(scaled);
+    }
     d.material = m;
     d.position = o.offset + Vec3((i + 0.5) * cell, (j + 0.5) * cell, 3e-3 + k * cell);
     d.orientation = dem::Quat(uni(rng) - 0.5, uni(rng) - 0.5, uni(rng) - 0.5, uni(rng) - 0.5).normalized();

@@ -106,6 +106,35 @@ TEST(ClumpOrder, SortedWorldAnswersByIdAndMovesLikeTheUnsortedOne) {
   EXPECT_LT(largestGap(plain, sorted), 1e-11);
 }
 
+// With a shape per clump (a compacted mixture scales every stone on its own) libdem also stores the shapes
+// in the order its slots use them; each clump must still find its own spheres.
+TEST(ClumpOrder, OneShapePerClumpSortedMovesLikeTheUnsortedOne) {
+  auto options = scene(false, false);
+  options.shape_per_clump = true;
+  auto plain = makeBoxScene(options);
+  options.sort_clumps = true;
+  auto sorted = makeBoxScene(options);
+  ASSERT_EQ(plain.numSpheres(), sorted.numSpheres());
+  for (int s = 0; s < 400; ++s) {
+    plain.step();
+    sorted.step();
+  }
+  EXPECT_NE(stateHash(plain), stateHash(sorted)) << "the sums did not change order: nothing was sorted";
+  EXPECT_LT(largestGap(plain, sorted), 1e-12);
+  for (int s = 0; s < plain.numSpheres(); ++s) {
+    ASSERT_EQ(plain.sphereRadius(s), sorted.sphereRadius(s)) << s;
+    ASSERT_LT((plain.spherePosition(s) - sorted.spherePosition(s)).norm(), 1e-12) << s;
+  }
+  sorted.sortClumps();  // again in mid-run, with the lists and shapes laid out once already
+  for (int s = 0; s < 100; ++s) {
+    plain.step();
+    sorted.step();
+  }
+  EXPECT_LT(largestGap(plain, sorted), 1e-11);
+  for (int s = 0; s < plain.numSpheres(); ++s)
+    ASSERT_LT((plain.spherePosition(s) - sorted.spherePosition(s)).norm(), 1e-11) << s;
+}
+
 // A sort in the middle of the dense phase moves every contact's history to new slots. The springs are
 // stretched there (friction, rolling, Burger's bonds), so carrying one the wrong way round, or losing it,
 // changes the forces at once: the step after the sort must give the energies of the unsorted run.
