@@ -708,8 +708,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   wd.time_step = config.time_step;
   wd.time_step_safety = config.time_step_safety;
   // The skin is libdem's automatic one: a poured column falls fast and a precessing mould sweeps the whole
-  // specimen, so it settles near its ceiling of half the smallest member radius (same results and speed as
-  // that fixed skin in a 12-gyration check; the skin changes the work, never the trajectory).
+  // specimen, so it settles near its ceiling, the smallest member radius (the skin changes the work, never
+  // the trajectory).
   wd.threads = options.threads;
   dem::bindThreads(options.threads);
   dem::World world(wd);

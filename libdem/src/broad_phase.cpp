@@ -274,21 +274,12 @@ void World::Impl::rebuildNeighbours() {
           const int row = (z * ny + y) * nx;
           const int c0 = cell_start[row + std::max(0, cx - reach)];
           const int c1 = cell_start[row + std::min(nx - 1, cx + reach) + 1];
-          // Every candidate is written and kept by advancing the end: whether a candidate is another
-          // clump's, owned and near is a coin toss for the branch predictor (perf: the scan's samples sat
-          // on those branches).
-          size_t n = out.size();
-          out.resize(n + static_cast<size_t>(c1 - c0));
-          int* const keep = out.data();
           for (int k = c0; k < c1; ++k) {
             const int j = cell_items[k];
-            const double rj = sph_rad[j];
-            const double cut = ri + rj + pad;
-            const bool near = (sph_pos[j] - xi).squaredNorm() < cut * cut;
-            keep[n] = j;
-            n += static_cast<size_t>((sph_clump[j] != ci) & ownsPair(ri, rj, i, j) & near);
+            if (sph_clump[j] == ci || !ownsPair(i, j, sph_rad)) continue;
+            const double cut = ri + sph_rad[j] + pad;
+            if ((sph_pos[j] - xi).squaredNorm() < cut * cut) out.push_back(j);
           }
-          out.resize(n);
         }
       // Pairs in force at the last evaluation stay listed even when they moved apart past the skin in one
       // step, so that the narrow phase ends them as usual (a spring's released energy, a bond's loss) and
@@ -422,9 +413,11 @@ void World::Impl::rebuildNeighbours() {
   for (int p = 0; p < np; ++p)
     adj[static_cast<size_t>(adj_cursor[sph_clump[pair_j[p]]]++)] = PartnerPair{p, sph_clump[pair_i[p]]};
 
+  ref_orient.resize(static_cast<size_t>(nc));
   for (int c = 0; c < nc; ++c) {
     ref_pos[c] = pos[c];
     ref_angle[c] = 0.0;
+    ref_orient[c] = orient[c];
   }
   if (threads > 1) chooseUnitOrder();
   wall_ref = walls;

@@ -107,7 +107,7 @@ void World::Impl::reorderClumps(const std::vector<int>& order) {
 
   auto perClump = [&](auto&... v) { (permute(v, order), ...); };
   perClump(pos, vel, ang_mom, omega, force, torque, orient, mass, inv_mass, moments, inv_moments, rigid_axis,
-           clump_shape, clump_material, ref_pos, ref_angle, ext_force, ext_torque);
+           clump_shape, clump_material, ref_pos, ref_angle, ref_orient, ext_force, ext_torque);
   permute(sph_pos, sphere_from);
   permute(sph_rad, sphere_from);
   clump_first = std::move(new_first);

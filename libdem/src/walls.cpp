@@ -48,9 +48,13 @@ void World::Impl::updateServos() {
 }
 
 // Largest change of the gap function over the box [lo, hi] since the last rebuild, with D the farthest box
-// corner from the old wall point. A plane's signed gap (x - p).n and a cylinder's radial distance
-// |(x - p) x a| change by at most |dp| + D |dn| (+ |dR|) under any motion of the wall; a disk's rim can
-// swing further, so it keeps the looser |dp| + 2 |dn| (D + R).
+// corner from the old wall point. A plane's signed gap (x - p).n changes by at most |dp| + D |dn| under any
+// motion of the wall; a disk's rim can swing further, so it keeps the looser |dp| + 2 |dn| (D + R). For a
+// cylinder, the foot of x on the old axis, p + z a, moved to p' + z a', lies on the new axis within
+// |dp| + |z| |da| of where it was, so the radial distance changes by at most that (and the same from the new
+// axis): Z, the largest axial distance |z| of a box corner from either wall point, replaces D. A precessing
+// mould turns about its mid-height, so Z is half the specimen's height where D also spans its width: with D
+// the gyratory mould rebuilt the lists every 40 steps (15,000 stones).
 double World::Impl::wallMoveBound(int k, const Vec3& lo, const Vec3& hi) const {
   const WallState& now = walls[static_cast<size_t>(k)];
   const WallState& then = wall_ref[static_cast<size_t>(k)];
@@ -58,13 +62,16 @@ double World::Impl::wallMoveBound(int k, const Vec3& lo, const Vec3& hi) const {
   const double dn = (now.normal - then.normal).norm();
   const double dr = std::abs(now.def.radius - then.def.radius);
   if (dn == 0.0) return dp + dr;
-  double far = 0.0;
+  double far = 0.0, axial = 0.0;
   for (int corner = 0; corner < 8; ++corner) {
     const Vec3 x((corner & 1) ? hi.x() : lo.x(), (corner & 2) ? hi.y() : lo.y(),
                  (corner & 4) ? hi.z() : lo.z());
     far = std::max(far, (x - then.point).norm());
+    axial = std::max(
+        {axial, std::abs((x - then.point).dot(then.normal)), std::abs((x - now.point).dot(now.normal))});
   }
   if (now.def.type == WallType::Disk) return dp + 2.0 * dn * (far + now.def.radius) + dr;
+  if (now.def.type == WallType::Cylinder) return dp + dn * axial + dr;
   return dp + dn * far + dr;
 }
 

@@ -775,7 +775,8 @@ std::size_t World::memoryBytes() const {
   total += bytes(m.orient) + bytes(m.mass) + bytes(m.inv_mass) + bytes(m.moments) + bytes(m.inv_moments);
   total += bytes(m.rigid_axis) + bytes(m.clump_shape) + bytes(m.clump_material) + bytes(m.clump_first);
   total += bytes(m.clump_body) + bytes(m.clump_reach);
-  total += bytes(m.ref_pos) + bytes(m.ref_angle) + bytes(m.ext_force) + bytes(m.ext_torque);
+  total +=
+      bytes(m.ref_pos) + bytes(m.ref_angle) + bytes(m.ref_orient) + bytes(m.ext_force) + bytes(m.ext_torque);
   total += bytes(m.sph_pos) + bytes(m.sph_rad) + bytes(m.sph_clump);
   total += bytes(m.clump_id) + bytes(m.clump_slot) + bytes(m.sphere_id) + bytes(m.sphere_slot);
   total += bytes(m.walls) + bytes(m.wall_ref) + bytes(m.wall_contacts) + bytes(m.wall_kn) +

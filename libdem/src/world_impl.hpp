@@ -231,8 +231,10 @@ int ThreadSplit::run(int units, int threads, F&& f) {
 enum class FusedStep { NotRun, RebuildDue, Done };
 
 /// The automatic Verlet skin (WorldDef::verlet_skin <= 0), in units of the smallest sphere radius: where it
-/// starts, and the range it moves in (broad_phase.cpp, adaptSkin).
-constexpr double kAutoSkinStart = 0.2, kAutoSkinMin = 0.05, kAutoSkinMax = 0.5;
+/// starts, and the range it moves in (broad_phase.cpp, adaptSkin). The ceiling was 0.5 until the gyrating
+/// 15,000-stone specimen, pinned there, showed the rebuilds saved by 1.0 outweigh its idle pairs (82 s
+/// against 86 s for two gyrations; falling clumps 7 % faster).
+constexpr double kAutoSkinStart = 0.2, kAutoSkinMin = 0.05, kAutoSkinMax = 1.0;
 
 /// Clumps per unit of the thread split (and per block of the contact loop's totals).
 constexpr int kClumpUnit = 16;
@@ -268,6 +270,7 @@ struct World::Impl {
   std::vector<double> clump_reach;          ///< largest distance of a member centre from the centre of mass
   std::vector<Vec3> ref_pos;                ///< centre at the last neighbour rebuild
   std::vector<double> ref_angle;            ///< bound on the rotation angle since the last rebuild
+  std::vector<Quat> ref_orient;             ///< orientation at the last neighbour rebuild
   std::vector<Vec3> ext_force, ext_torque;  ///< empty unless setExternalLoad was used
 
   // ---- storage order (sortClumps): clumps live in slots, spheres in slots of their clump's range. Ids are
@@ -392,10 +395,18 @@ struct World::Impl {
   void kickDriftPlace();               ///< first half kick, drift, member-sphere refresh; then the walls move
   int kickDriftUnits(int u0, int u1);  ///< kickDriftPlace's work on units [u0, u1); returns clumps past skin
   void updateSpheres();
-  /// Clump c may have moved a sphere by half the skin since the rebuild (also true for NaN).
+  /// Clump c may have moved a sphere by half the skin since the rebuild (also true for NaN). A member
+  /// sphere at b from the centre has moved by at most |dx| + 2 sin(theta / 2) |b| for a net turn theta;
+  /// the summed angles of the drift bound theta too, and cost nothing, so the chord is formed only when
+  /// they fail. A stone rocking to and fro in a compacting specimen adds angle at every step while its
+  /// net turn stays small: one such stone held the 15,000-stone gyrations at a rebuild every 40 steps.
   bool movedPastSkin(int c) const {
-    const double bound = (pos[c] - ref_pos[c]).norm() + ref_angle[c] * clump_reach[c];
-    return !(bound <= 0.5 * skin);
+    const double move = (pos[c] - ref_pos[c]).norm();
+    if (move + ref_angle[c] * clump_reach[c] <= 0.5 * skin) return false;
+    const double cos_half = std::abs(orient[c].dot(ref_orient[c]));
+    // 1e-15 covers the rounding of cos_half near 1 (the chord then errs by up to ~3e-8).
+    const double chord = 2.0 * std::sqrt(std::max(0.0, 1.0 - cos_half * cos_half) + 1e-15);
+    return !(move + chord * clump_reach[c] <= 0.5 * skin);
   }
   bool needsRebuild() const;
   bool finiteState(int c) const {

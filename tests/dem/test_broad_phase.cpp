@@ -219,7 +219,7 @@ dem::World sphereLattice(double spacing, double speed) {
 // The automatic skin follows the motion. Spheres at rest 0.08 r apart, listed by the starting skin of
 // 0.2 r but never touching, cost work at every step and never trigger a rebuild: the skin thins to its
 // floor of 0.05 r and the idle pairs leave the list. Spheres flying about rebuild often with few idle
-// pairs: the skin thickens to its ceiling of 0.5 r, and no contact is missed on the way.
+// pairs: the skin thickens to its ceiling of 1.0 r, and no contact is missed on the way.
 TEST(BroadPhase, AutomaticSkinThinsAtRestAndThickensInMotion) {
   constexpr double kRadius = 1e-3;
   dem::World rest = sphereLattice(2.08 * kRadius, 0.0);
@@ -239,7 +239,7 @@ TEST(BroadPhase, AutomaticSkinThinsAtRestAndThickensInMotion) {
     ASSERT_EQ(reported(gas), bruteForce(gas)) << "step " << s;
   }
   EXPECT_GT(collisions, 50);
-  EXPECT_DOUBLE_EQ(gas.verletSkin(), 0.5 * kRadius);
+  EXPECT_DOUBLE_EQ(gas.verletSkin(), 1.0 * kRadius);
 }
 
 // Contacts coming and going while the skin thins: the spheres of a lattice fall under gravity into a box
@@ -319,4 +319,48 @@ TEST(BroadPhase, AContactThatJumpsPastTheSkinStillReleasesItsSpring) {
   const double thick = run(1e-3), thin = run(1e-6);
   EXPECT_GT(thick, 0.0);  // the spring loaded in the first step is released when the spheres part
   EXPECT_EQ(thin, thick);
+}
+
+// A rod rocking to and fro turns through many times its net angle. The lists are rebuilt when a sphere may
+// have moved by half the skin, from the net turn (the chord of the rotation since the rebuild): summed
+// angles would rebuild here once per rocking period. Its tip touches and leaves a ball at every swing,
+// and the lists must find each contact.
+TEST(BroadPhase, ARockingClumpRebuildsByItsNetTurnAndMissesNoContact) {
+  constexpr double kRadius = 1e-3, kArm = 5e-3, kSkin = 0.2e-3, kDt = 1e-5;
+  constexpr double kAmplitude = 0.004, kPeriod = 200 * kDt;  // net turn +-0.004 rad: 0.02 mm at the tip
+  dem::WorldDef def;
+  def.gravity = Vec3::Zero();
+  def.time_step = kDt;
+  def.verlet_skin = kSkin;
+  dem::World world(def);
+  dem::MaterialDef mat;
+  mat.normal_stiffness = 1.0;  // soft: the ball hardly moves
+  mat.tangential_stiffness = 0.0;
+  mat.friction = 0.0;
+  addMaterialAndBall(world, mat);
+  dem::ClumpShapeDef rod;
+  rod.spheres = {{Vec3(-kArm, 0, 0), kRadius}, {Vec3(kArm, 0, 0), kRadius}};
+  const dem::ShapeId rod_shape = world.addShape(rod);
+  dem::ClumpDef r;
+  r.shape = rod_shape;
+  const dem::ClumpId rod_id = world.addClump(r);
+  dem::ClumpDef ball;  // beside the tip, 0.01 mm clear of it at rest: touched on every swing towards it
+  ball.position = Vec3(kArm, 2.0 * kRadius + 0.01e-3, 0);
+  const dem::ClumpId ball_id = world.addClump(ball);
+  const double w0 = kAmplitude * 2.0 * M_PI / kPeriod;
+  int rebuilds = 0, touching = 0;
+  const int steps = 20 * static_cast<int>(kPeriod / kDt);
+  for (int s = 0; s < steps; ++s) {
+    world.setVelocity(rod_id, Vec3::Zero(), Vec3(0, 0, w0 * std::cos(2.0 * M_PI * s * kDt / kPeriod)));
+    world.setVelocity(ball_id, Vec3::Zero(), Vec3::Zero());  // held in place
+    if (world.step().rebuilt_neighbours) ++rebuilds;
+    const auto expected = bruteForce(world);
+    ASSERT_EQ(reported(world), expected) << "step " << s;
+    touching += expected.empty() ? 0 : 1;
+  }
+  // Summed angles add 4 amplitudes per period, 0.08 mm at the tip against half the skin (0.1 mm): they
+  // would rebuild about 16 times.
+  EXPECT_GT(touching, steps / 10);
+  EXPECT_LT(touching, steps * 9 / 10);
+  EXPECT_LE(rebuilds, 2);
 }
