@@ -32,6 +32,15 @@ std::set<std::pair<int, int>> reported(const dem::World& w) {
   return out;
 }
 
+/// A world without gravity, with a fixed time step and skin.
+dem::WorldDef gravityFree(double dt, double skin) {
+  dem::WorldDef def;
+  def.gravity = Vec3::Zero();
+  def.time_step = dt;
+  def.verlet_skin = skin;
+  return def;
+}
+
 }  // namespace
 
 TEST(BroadPhase, FindsEveryOverlapWithTenToOneSizes) {
@@ -103,11 +112,7 @@ TEST(BroadPhase, TiltingWallsMissNoContactAndRebuildRarely) {
   constexpr double kRadius = 1e-3, kMould = 0.02, kHeight = 0.04, kSkin = 2e-4, kDt = 1e-5;
   constexpr double kTilt = 0.05, kOmega = 2.0 * M_PI / 0.02;
   constexpr int kSteps = 2000;  // one precession
-  dem::WorldDef def;
-  def.gravity = Vec3::Zero();
-  def.time_step = kDt;
-  def.verlet_skin = kSkin;
-  dem::World world(def);
+  dem::World world(gravityFree(kDt, kSkin));
   dem::MaterialDef mat;
   mat.normal_stiffness = 2e3;  // soft, heavily damped: the walls barely push the spheres about
   mat.restitution = 0.1;
@@ -328,11 +333,7 @@ TEST(BroadPhase, AContactThatJumpsPastTheSkinStillReleasesItsSpring) {
 TEST(BroadPhase, ARockingClumpRebuildsByItsNetTurnAndMissesNoContact) {
   constexpr double kRadius = 1e-3, kArm = 5e-3, kSkin = 0.2e-3, kDt = 1e-5;
   constexpr double kAmplitude = 0.004, kPeriod = 200 * kDt;  // net turn +-0.004 rad: 0.02 mm at the tip
-  dem::WorldDef def;
-  def.gravity = Vec3::Zero();
-  def.time_step = kDt;
-  def.verlet_skin = kSkin;
-  dem::World world(def);
+  dem::World world(gravityFree(kDt, kSkin));
   dem::MaterialDef mat;
   mat.normal_stiffness = 1.0;  // soft: the ball hardly moves
   mat.tangential_stiffness = 0.0;

@@ -52,6 +52,18 @@ double largestGap(const dem::World& a, const dem::World& b) {
   return gap;
 }
 
+/// Steps an unsorted and a sorted world alike: the order of their sums differs, so their last bits do,
+/// and every clump stays where the other world has it to round-off.
+void stepAlike(dem::World& plain, dem::World& sorted, int steps) {
+  ASSERT_EQ(plain.numSpheres(), sorted.numSpheres());
+  for (int s = 0; s < steps; ++s) {
+    plain.step();
+    sorted.step();
+  }
+  EXPECT_NE(stateHash(plain), stateHash(sorted)) << "the sums did not change order: nothing was sorted";
+  EXPECT_LT(largestGap(plain, sorted), 1e-12);
+}
+
 /// Contacts as unordered pairs of sphere ids (walls as -1 - wall) with their clump ids and force size.
 std::map<std::pair<int, int>, std::tuple<int, int, double>> contactsById(const dem::World& w) {
   std::map<std::pair<int, int>, std::tuple<int, int, double>> out;
@@ -71,13 +83,7 @@ std::map<std::pair<int, int>, std::tuple<int, int, double>> contactsById(const d
 TEST(ClumpOrder, SortedWorldAnswersByIdAndMovesLikeTheUnsortedOne) {
   auto plain = makeBoxScene(scene(false, false));
   auto sorted = makeBoxScene(scene(true, false));
-  ASSERT_EQ(plain.numSpheres(), sorted.numSpheres());
-  for (int s = 0; s < 650; ++s) {
-    plain.step();
-    sorted.step();
-  }
-  EXPECT_NE(stateHash(plain), stateHash(sorted)) << "the sums did not change order: nothing was sorted";
-  EXPECT_LT(largestGap(plain, sorted), 1e-12);
+  stepAlike(plain, sorted, 650);
   for (int c = 0; c < plain.numClumps(); ++c) {
     ASSERT_EQ(plain.mass(c), sorted.mass(c)) << c;
     ASSERT_LT((plain.velocity(c) - sorted.velocity(c)).norm(), 1e-9) << c;
@@ -114,13 +120,7 @@ TEST(ClumpOrder, OneShapePerClumpSortedMovesLikeTheUnsortedOne) {
   auto plain = makeBoxScene(options);
   options.sort_clumps = true;
   auto sorted = makeBoxScene(options);
-  ASSERT_EQ(plain.numSpheres(), sorted.numSpheres());
-  for (int s = 0; s < 400; ++s) {
-    plain.step();
-    sorted.step();
-  }
-  EXPECT_NE(stateHash(plain), stateHash(sorted)) << "the sums did not change order: nothing was sorted";
-  EXPECT_LT(largestGap(plain, sorted), 1e-12);
+  stepAlike(plain, sorted, 400);
   for (int s = 0; s < plain.numSpheres(); ++s) {
     ASSERT_EQ(plain.sphereRadius(s), sorted.sphereRadius(s)) << s;
     ASSERT_LT((plain.spherePosition(s) - sorted.spherePosition(s)).norm(), 1e-12) << s;
