@@ -843,7 +843,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
       }
     }
   }
-  settle.finish();
+  if (!settled) settle.finish();
   if (writer && !settled) writer->write(world);
   // The core excludes two of the largest stone sizes (diameters, for spheres) next to every boundary.
   double largest_size_m = 0.0;
@@ -943,6 +943,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     const auto steps_per_gyration = static_cast<std::int64_t>(std::ceil(proc.period_s / dt));
     const double theta = proc.angle_deg * M_PI / 180.0, omega = 2.0 * M_PI / proc.period_s;
     Progress gyrate("gyratory", proc.gyrations, "gyrations");
+    if (resuming) gyrate.resumeFrom(resumed.gyrations_done);
     // The tilt is eased in over the first quarter gyration so the mould does not jerk the specimen.
     const double t0 = checkpoint.gyration_start;
     for (int g = resuming ? resumed.gyrations_done + 1 : 1; g <= proc.gyrations; ++g) {

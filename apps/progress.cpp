@@ -44,7 +44,7 @@ void Progress::update(std::int64_t done, const std::string& extra) {
   last_print_ = now;
   printed_ = true;
   const double elapsed = elapsedSeconds();
-  const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
+  const double rate = elapsed > 0 ? static_cast<double>(done - base_) / elapsed : 0.0;
   const double left = rate > 0 ? static_cast<double>(total_ - done) / rate : -1.0;
   // Slow stages (a gyration of a large specimen takes minutes) read better as time per unit.
   char rate_text[64];

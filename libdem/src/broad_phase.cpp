@@ -413,7 +413,7 @@ void World::Impl::rebuildNeighbours() {
   for (int p = 0; p < np; ++p)
     adj[static_cast<size_t>(adj_cursor[sph_clump[pair_j[p]]]++)] = PartnerPair{p, sph_clump[pair_i[p]]};
 
-  ref_orient.resize(static_cast<size_t>(nc));
+  resizeTight(ref_orient, static_cast<size_t>(nc));
   for (int c = 0; c < nc; ++c) {
     ref_pos[c] = pos[c];
     ref_angle[c] = 0.0;

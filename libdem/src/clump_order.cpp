@@ -204,8 +204,8 @@ void World::Impl::layoutShapes() {
   for (size_t id = 0; id < shapes.size(); ++id) place(id);
   shape_body = std::move(body);
   shape_radius = std::move(radius);
-  clump_body.resize(static_cast<size_t>(nc));
-  clump_reach.resize(static_cast<size_t>(nc));
+  resizeTight(clump_body, static_cast<size_t>(nc));
+  resizeTight(clump_reach, static_cast<size_t>(nc));
   for (int c = 0; c < nc; ++c) {
     const ShapeData& shape = shapes[static_cast<size_t>(clump_shape[static_cast<size_t>(c)])];
     clump_body[static_cast<size_t>(c)] = shape.first;
