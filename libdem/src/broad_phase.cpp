@@ -342,7 +342,7 @@ void World::Impl::rebuildNeighbours() {
   assignTight(wpair_active, static_cast<size_t>(nwp), 0);
   // No pair holds a force until it is evaluated; the force sums rely on zero records (reduceClump).
   assignTight(pair_force, static_cast<size_t>(np), PairForce{Vec3::Zero(), Vec3::Zero()});
-  assignTight(wpair_force, static_cast<size_t>(nwp), WallForce{Vec3::Zero(), Vec3::Zero(), 0.0});
+  assignTight(wpair_force, static_cast<size_t>(nwp), WallForce{Vec3::Zero(), 0.0});
   resizeTight(wpair_wall_vel, static_cast<size_t>(nwp));
   if (any_friction) {
     assignTight(pair_shear, static_cast<size_t>(np), Vec3::Zero());
@@ -351,8 +351,6 @@ void World::Impl::rebuildNeighbours() {
   if (any_rolling) {
     assignTight(pair_roll, static_cast<size_t>(np), Vec3::Zero());
     assignTight(wpair_roll, static_cast<size_t>(nwp), Vec3::Zero());
-    assignTight(pair_roll_torque, static_cast<size_t>(np), Vec3::Zero());
-    assignTight(wpair_roll_torque, static_cast<size_t>(nwp), Vec3::Zero());
   }
   if (any_mastic) {
     assignTight(pair_mastic, static_cast<size_t>(np), MasticState{});
@@ -410,8 +408,7 @@ void World::Impl::rebuildNeighbours() {
   for (int c = 0; c < nc; ++c) adj_start[c + 1] += adj_start[c];
   resizeTight(adj, static_cast<size_t>(adj_start[nc]));
   adj_cursor.assign(adj_start.begin(), adj_start.end() - 1);
-  for (int p = 0; p < np; ++p)
-    adj[static_cast<size_t>(adj_cursor[sph_clump[pair_j[p]]]++)] = PartnerPair{p, sph_clump[pair_i[p]]};
+  for (int p = 0; p < np; ++p) adj[static_cast<size_t>(adj_cursor[sph_clump[pair_j[p]]]++)] = p;
 
   resizeTight(ref_orient, static_cast<size_t>(nc));
   for (int c = 0; c < nc; ++c) {

@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Narrow phase and contact forces over the Verlet lists, then the per-clump force sums.
 //
-// Each pair writes only its own record, so the pair loop runs in parallel without atomics; every clump
-// then sums its records in pair order. Sums are formed in the same order for any thread count, so the
-// trajectory is bit-identical on 1 and 2 threads. Work is split in units of kClumpUnit clumps (by their
-// owner spheres), and the unit totals (energy dissipated, contact count, overlap) are combined in unit
-// order.
+// The pair loop runs clump by clump over the pairs each clump's spheres own and its wall pairs, and sums
+// their forces on that clump as it goes (into force[] and torque[]); each pair also writes a record of what
+// it puts on its partner clump, which the force sums (reduceClump) add in pair order after a barrier. So a
+// clump's own pairs are read once per step, not written and read back, and no atomics are needed. Work is
+// split in units of kClumpUnit clumps, and the unit totals (energy dissipated, contact count, overlap) are
+// combined in unit order: every sum is formed in the same order for any thread count, and the trajectory
+// is bit-identical on 1 and 2 threads.
 #include <algorithm>
 #include <cmath>
 
@@ -16,22 +18,32 @@
 namespace clumpkit::dem {
 namespace {
 
+// GCC kept resolve() and carryShear() out of line in the damped kernel (perf). Inlined by force, their
+// operations that do not wait on the contact normal (1 / |shear|^2 in restoreLength) can start early.
+#if defined(__GNUC__)
+#define CLUMPKIT_PAIR_INLINE inline __attribute__((always_inline))
+#else
+#define CLUMPKIT_PAIR_INLINE inline
+#endif
+
 struct Contact {
   Vec3 f;        ///< force on the first body
   Vec3 rolling;  ///< rolling torque on the first body
 };
 
 /// Scales v, whose squared length was len2 and is now new2, back to its old length. Within a step the
-/// length changes by a few parts in 1e8, so the square root is a short series in the relative change
-/// (first omitted term below 4e-18 for |d| < 1e-4): a contact then takes one division here, no root.
-inline void restoreLength(Vec3& v, double len2, double new2) {
+/// length changes by a few parts in 1e8, so the inverse square root is a short series in the relative
+/// change e = new2 / len2 - 1 (first omitted term 35/128 e^4, below 3e-17 for |e| < 1e-4). 1 / len2 is known
+/// before the projection that gives new2, so the contact's chain of dependent operations holds no division
+/// here.
+CLUMPKIT_PAIR_INLINE void restoreLength(Vec3& v, double len2, double new2) {
   if (!(new2 > 0.0)) return;
-  const double d = (len2 - new2) / new2;
-  v *= std::abs(d) < 1e-4 ? 1.0 + d * (0.5 + d * (-0.125 + d * 0.0625)) : std::sqrt(1.0 + d);
+  const double e = (new2 - len2) * (1.0 / len2);
+  v *= std::abs(e) < 1e-4 ? 1.0 + e * (-0.5 + e * (0.375 + e * -0.3125)) : std::sqrt(len2 / new2);
 }
 
 /// Projects v onto the plane normal to n, keeping its length.
-inline void projectKeepingLength(Vec3& v, const Vec3& n) {
+CLUMPKIT_PAIR_INLINE void projectKeepingLength(Vec3& v, const Vec3& n) {
   const double len2 = v.squaredNorm();
   if (!(len2 > 0.0)) return;
   v -= v.dot(n) * n;
@@ -40,7 +52,7 @@ inline void projectKeepingLength(Vec3& v, const Vec3& n) {
 
 /// Carries a shear vector (friction spring, or a lasting bond) into the new tangent plane, keeping its
 /// length (Luding 2008), and turns it with the pair's mean spin about the normal.
-inline void carryShear(Vec3& v, const Vec3& n, const Vec3& wsum, double dt) {
+CLUMPKIT_PAIR_INLINE void carryShear(Vec3& v, const Vec3& n, const Vec3& wsum, double dt) {
   const double len2 = v.squaredNorm();
   if (!(len2 > 0.0)) return;
   v -= v.dot(n) * n;
@@ -51,9 +63,9 @@ inline void carryShear(Vec3& v, const Vec3& n, const Vec3& wsum, double dt) {
 /// Normal, tangential and rolling law for one contact. n points from body 1 to body 2; vrel is the
 /// velocity of body 1 relative to body 2 at the contact point; wrel = w1 - w2, wsum = w1 + w2.
 template <class Law, bool kFriction, bool kRolling, bool kDamping>
-inline Contact resolve(const PairParams& pp, double overlap, const Vec3& n, const Vec3& vrel,
-                       const Vec3& wrel, const Vec3& wsum, double reff, double sqrt_meff, double dt,
-                       bool was_active, Vec3* shear, Vec3* roll, BlockTotals& tot) {
+CLUMPKIT_PAIR_INLINE Contact resolve(const PairParams& pp, double overlap, const Vec3& n, const Vec3& vrel,
+                                     const Vec3& wrel, const Vec3& wsum, double reff, double sqrt_meff,
+                                     double dt, bool was_active, Vec3* shear, Vec3* roll, BlockTotals& tot) {
   double kn, kt;
   Law::stiffness(pp, reff, overlap, kn, kt);
   const double vn = vrel.dot(n);
@@ -136,8 +148,8 @@ namespace {
 
 /// Mastic bond force on the first body for a surface gap `gap` (< pp.mastic_gap; negative when the
 /// spheres overlap), advancing the bond state by one step. n, vrel, wsum as in resolve().
-inline Vec3 masticForce(const PairParams& pp, double gap, const Vec3& n, const Vec3& vrel, const Vec3& wsum,
-                        double dt, MasticState& st, BlockTotals& tot) {
+CLUMPKIT_PAIR_INLINE Vec3 masticForce(const PairParams& pp, double gap, const Vec3& n, const Vec3& vrel,
+                                      const Vec3& wsum, double dt, MasticState& st, BlockTotals& tot) {
   const double vn = vrel.dot(n);
   const Vec3 vt = vrel - vn * n;
   const double un = pp.mastic_gap - gap;  // film compression
@@ -173,7 +185,7 @@ inline Vec3 masticForce(const PairParams& pp, double gap, const Vec3& n, const V
 }
 
 template <class Law, bool kFriction, bool kRolling, bool kDamping, bool kMastic>
-void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
+void contactBlock(World::Impl& m, int c0, int c1, BlockTotals& tot) {
   const double dt = m.dt;
   const Vec3* __restrict pos = m.sph_pos.data();
   const double* __restrict rad = m.sph_rad.data();
@@ -190,7 +202,6 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
     if (!active[p]) return;
     active[p] = 0;
     rec[p] = PairForce{Vec3::Zero(), Vec3::Zero()};
-    if constexpr (kRolling) m.pair_roll_torque[p].setZero();
     if constexpr (kFriction) {
       // A spring left at separation (linear law) releases its energy: count it as friction loss.
       const PairParams& pp = m.pair_params[m.clump_material[owner[i]] * nmat + m.clump_material[owner[j]]];
@@ -200,127 +211,140 @@ void contactBlock(World::Impl& m, int s0, int s1, BlockTotals& tot) {
     if constexpr (kRolling) m.pair_roll[p].setZero();
   };
 
-  for (int p = m.owner_start[s0]; p < m.owner_start[s1]; ++p) {
-    const int i = pi[p], j = pj[p];
-    const Vec3 d = pos[j] - pos[i];
-    const double rsum = rad[i] + rad[j];
-    const double dist2 = d.squaredNorm();
-    const bool touching = dist2 < rsum * rsum;
-    if constexpr (kMastic) {
-      const PairParams& pp = m.pair_params[m.clump_material[owner[i]] * nmat + m.clump_material[owner[j]]];
-      const double reach = rsum + pp.mastic_gap;
-      if (!(dist2 < reach * reach)) {
+  for (int ci = c0; ci < c1; ++ci) {
+    const int s0 = m.clump_first[ci], s1 = m.clumpSphereEnd(ci);
+    // Forces and torques (about ci's centre) of the pairs ci's spheres own and of its wall pairs.
+    Vec3 f_own = Vec3::Zero(), t_own = Vec3::Zero();
+    for (int p = m.owner_start[s0]; p < m.owner_start[s1]; ++p) {
+      const int i = pi[p], j = pj[p];
+      const Vec3 d = pos[j] - pos[i];
+      const double rsum = rad[i] + rad[j];
+      const double dist2 = d.squaredNorm();
+      const bool touching = dist2 < rsum * rsum;
+      if constexpr (kMastic) {
+        const PairParams& pp = m.pair_params[m.clump_material[owner[i]] * nmat + m.clump_material[owner[j]]];
+        const double reach = rsum + pp.mastic_gap;
+        if (!(dist2 < reach * reach)) {
+          release(p, i, j);
+          if (m.pair_live[p]) {
+            // A breaking bond loses what its springs still held.
+            tot.dissipated_mastic +=
+                masticEnergy(pp, m.pair_mastic[p], pp.mastic_gap + rsum - std::sqrt(dist2));
+            m.pair_mastic[p] = MasticState{};
+            m.pair_live[p] = 0;
+            rec[p] = PairForce{Vec3::Zero(), Vec3::Zero()};
+          }
+          continue;
+        }
+      } else if (!touching) {
         release(p, i, j);
-        if (m.pair_live[p]) {
-          // A breaking bond loses what its springs still held.
-          tot.dissipated_mastic +=
-              masticEnergy(pp, m.pair_mastic[p], pp.mastic_gap + rsum - std::sqrt(dist2));
-          m.pair_mastic[p] = MasticState{};
-          m.pair_live[p] = 0;
-          rec[p] = PairForce{Vec3::Zero(), Vec3::Zero()};
+        continue;
+      }
+      const double dist = std::sqrt(dist2);
+      const Vec3 n = dist > 0.0 ? Vec3((1.0 / dist) * d) : Vec3::UnitZ();
+      const double overlap = rsum - dist;
+      const int cj = owner[j];
+      const double li = rad[i] - 0.5 * overlap, lj = rad[j] - 0.5 * overlap;
+      // Arms from the clump centres; x_sphere - x_centre recovers the member offset to within round-off.
+      const Vec3 ai = (pos[i] - m.pos[ci]) + li * n, aj = (pos[j] - m.pos[cj]) - lj * n;
+      const Vec3& wi = m.omega[ci];
+      const Vec3& wj = m.omega[cj];
+      const Vec3 vrel = m.vel[ci] + wi.cross(ai) - m.vel[cj] - wj.cross(aj);
+      const PairParams& pp = m.pair_params[m.clump_material[ci] * nmat + m.clump_material[cj]];
+      Contact c;
+      if (!kMastic || touching) {
+        const double reff = rad[i] * rad[j] / rsum;
+        double sqrt_meff = 0.0;
+        if constexpr (kDamping) sqrt_meff = std::sqrt(m.mass[ci] * m.mass[cj] / (m.mass[ci] + m.mass[cj]));
+        Vec3* shear = nullptr;
+        Vec3* roll = nullptr;
+        if constexpr (kFriction) shear = &m.pair_shear[p];
+        if constexpr (kRolling) roll = &m.pair_roll[p];
+        c = resolve<Law, kFriction, kRolling, kDamping>(pp, overlap, n, vrel, wi - wj, wi + wj, reff,
+                                                        sqrt_meff, dt, active[p] != 0, shear, roll, tot);
+        active[p] = 1;
+        ++tot.contacts;
+        // Compared by a product: the division is paid only when the largest overlap grows.
+        const double rmin = std::min(rad[i], rad[j]);
+        if (overlap > tot.max_overlap_ratio * rmin) {
+          tot.max_overlap_ratio = overlap / rmin;
+          tot.worst_clump = rad[i] <= rad[j] ? ci : cj;
+        }
+      } else {
+        release(p, i, j);
+        c.f.setZero();
+        c.rolling.setZero();
+      }
+      if constexpr (kMastic) {
+        if (pp.mastic != MasticModel::None) {
+          c.f += masticForce(pp, -overlap, n, vrel, wi + wj, dt, m.pair_mastic[p], tot);
+          ++tot.bonds;
+        }
+        m.pair_live[p] = 1;
+      }
+      // The partner takes -f at the same contact point, and the opposite rolling torque.
+      f_own += c.f;
+      t_own += ai.cross(c.f);
+      rec[p].force = c.f;
+      rec[p].torque = c.f.cross(aj);
+      if constexpr (kRolling) {
+        t_own += c.rolling;
+        rec[p].torque -= c.rolling;
+      }
+    }
+
+    for (int p = m.wall_start[s0]; p < m.wall_start[s1]; ++p) {
+      const int s = m.wpair_s[p];
+      const WallState& wall = m.walls[static_cast<size_t>(m.wpair_w[p])];
+      double gap;
+      Vec3 n;
+      wallGap(wall, pos[s], gap, n);
+      const double overlap = rad[s] - gap;
+      if (!(overlap > 0.0)) {
+        if (m.wpair_active[p]) {
+          m.wpair_active[p] = 0;
+          m.wpair_force[p] = WallForce{Vec3::Zero(), 0.0};
+          if constexpr (kFriction) {
+            const PairParams& pp = m.pair_params[m.clump_material[owner[s]] * nmat + wall.def.material];
+            tot.dissipated_friction += Law::releasedShear(pp, m.wpair_shear[p]);
+            m.wpair_shear[p].setZero();
+          }
+          if constexpr (kRolling) m.wpair_roll[p].setZero();
         }
         continue;
       }
-    } else if (!touching) {
-      release(p, i, j);
-      continue;
-    }
-    const double dist = std::sqrt(dist2);
-    const Vec3 n = dist > 0.0 ? Vec3((1.0 / dist) * d) : Vec3::UnitZ();
-    const double overlap = rsum - dist;
-    const int ci = owner[i], cj = owner[j];
-    const double li = rad[i] - 0.5 * overlap, lj = rad[j] - 0.5 * overlap;
-    // Arms from the clump centres; x_sphere - x_centre recovers the member offset to within round-off.
-    const Vec3 ai = (pos[i] - m.pos[ci]) + li * n, aj = (pos[j] - m.pos[cj]) - lj * n;
-    const Vec3& wi = m.omega[ci];
-    const Vec3& wj = m.omega[cj];
-    const Vec3 vrel = m.vel[ci] + wi.cross(ai) - m.vel[cj] - wj.cross(aj);
-    const PairParams& pp = m.pair_params[m.clump_material[ci] * nmat + m.clump_material[cj]];
-    Contact c;
-    if (!kMastic || touching) {
-      const double reff = rad[i] * rad[j] / rsum;
+      const int c = ci;
+      const double lever = rad[s] - 0.5 * overlap;
+      const Vec3 a = (pos[s] - m.pos[c]) + lever * n;
+      const Vec3 cp = pos[s] + lever * n;
+      const Vec3 vw = wallVelocity(wall, cp);
+      const Vec3& w = m.omega[c];
+      const Vec3 vrel = m.vel[c] + w.cross(a) - vw;
+      const PairParams& pp = m.pair_params[m.clump_material[c] * nmat + wall.def.material];
       double sqrt_meff = 0.0;
-      if constexpr (kDamping) sqrt_meff = std::sqrt(m.mass[ci] * m.mass[cj] / (m.mass[ci] + m.mass[cj]));
+      if constexpr (kDamping) sqrt_meff = std::sqrt(m.mass[c]);
       Vec3* shear = nullptr;
       Vec3* roll = nullptr;
-      if constexpr (kFriction) shear = &m.pair_shear[p];
-      if constexpr (kRolling) roll = &m.pair_roll[p];
-      c = resolve<Law, kFriction, kRolling, kDamping>(pp, overlap, n, vrel, wi - wj, wi + wj, reff, sqrt_meff,
-                                                      dt, active[p] != 0, shear, roll, tot);
-      active[p] = 1;
+      if constexpr (kFriction) shear = &m.wpair_shear[p];
+      if constexpr (kRolling) roll = &m.wpair_roll[p];
+      const Contact ct = resolve<Law, kFriction, kRolling, kDamping>(
+          pp, overlap, n, vrel, w - wall.angular_velocity, w + wall.angular_velocity, rad[s], sqrt_meff, dt,
+          m.wpair_active[p] != 0, shear, roll, tot);
+      m.wpair_active[p] = 1;
+      m.wpair_force[p].force = ct.f;
+      m.wpair_force[p].half_overlap = 0.5 * overlap;
+      m.wpair_wall_vel[p] = vw;
+      f_own += ct.f;
+      t_own += a.cross(ct.f);
+      if constexpr (kRolling) t_own += ct.rolling;
       ++tot.contacts;
-      const double ratio = overlap / std::min(rad[i], rad[j]);
-      if (ratio > tot.max_overlap_ratio) {
-        tot.max_overlap_ratio = ratio;
-        tot.worst_clump = rad[i] <= rad[j] ? ci : cj;
+      if (overlap > tot.max_overlap_ratio * rad[s]) {
+        tot.max_overlap_ratio = overlap / rad[s];
+        tot.worst_clump = c;
       }
-    } else {
-      release(p, i, j);
-      c.f.setZero();
-      c.rolling.setZero();
     }
-    if constexpr (kMastic) {
-      if (pp.mastic != MasticModel::None) {
-        c.f += masticForce(pp, -overlap, n, vrel, wi + wj, dt, m.pair_mastic[p], tot);
-        ++tot.bonds;
-      }
-      m.pair_live[p] = 1;
-    }
-    rec[p].force = c.f;
-    rec[p].torque = ai.cross(c.f);
-    if constexpr (kRolling) m.pair_roll_torque[p] = c.rolling;
-  }
-
-  for (int p = m.wall_start[s0]; p < m.wall_start[s1]; ++p) {
-    const int s = m.wpair_s[p];
-    const WallState& wall = m.walls[static_cast<size_t>(m.wpair_w[p])];
-    double gap;
-    Vec3 n;
-    wallGap(wall, pos[s], gap, n);
-    const double overlap = rad[s] - gap;
-    if (!(overlap > 0.0)) {
-      if (m.wpair_active[p]) {
-        m.wpair_active[p] = 0;
-        m.wpair_force[p] = WallForce{Vec3::Zero(), Vec3::Zero(), 0.0};
-        if constexpr (kRolling) m.wpair_roll_torque[p].setZero();
-        if constexpr (kFriction) {
-          const PairParams& pp = m.pair_params[m.clump_material[owner[s]] * nmat + wall.def.material];
-          tot.dissipated_friction += Law::releasedShear(pp, m.wpair_shear[p]);
-          m.wpair_shear[p].setZero();
-        }
-        if constexpr (kRolling) m.wpair_roll[p].setZero();
-      }
-      continue;
-    }
-    const int c = owner[s];
-    const double lever = rad[s] - 0.5 * overlap;
-    const Vec3 a = (pos[s] - m.pos[c]) + lever * n;
-    const Vec3 cp = pos[s] + lever * n;
-    const Vec3 vw = wallVelocity(wall, cp);
-    const Vec3& w = m.omega[c];
-    const Vec3 vrel = m.vel[c] + w.cross(a) - vw;
-    const PairParams& pp = m.pair_params[m.clump_material[c] * nmat + wall.def.material];
-    double sqrt_meff = 0.0;
-    if constexpr (kDamping) sqrt_meff = std::sqrt(m.mass[c]);
-    Vec3* shear = nullptr;
-    Vec3* roll = nullptr;
-    if constexpr (kFriction) shear = &m.wpair_shear[p];
-    if constexpr (kRolling) roll = &m.wpair_roll[p];
-    const Contact ct = resolve<Law, kFriction, kRolling, kDamping>(
-        pp, overlap, n, vrel, w - wall.angular_velocity, w + wall.angular_velocity, rad[s], sqrt_meff, dt,
-        m.wpair_active[p] != 0, shear, roll, tot);
-    m.wpair_active[p] = 1;
-    m.wpair_force[p].force = ct.f;
-    m.wpair_force[p].torque = a.cross(ct.f);
-    m.wpair_force[p].half_overlap = 0.5 * overlap;
-    m.wpair_wall_vel[p] = vw;
-    if constexpr (kRolling) m.wpair_roll_torque[p] = ct.rolling;
-    ++tot.contacts;
-    const double ratio = overlap / rad[s];
-    if (ratio > tot.max_overlap_ratio) {
-      tot.max_overlap_ratio = ratio;
-      tot.worst_clump = c;
-    }
+    m.force[ci] = f_own;
+    m.torque[ci] = t_own;
   }
 }
 
@@ -357,7 +381,7 @@ void World::Impl::startContacts() {
 void World::Impl::contactUnits(int b0, int b1) {
   for (int b = b0; b < b1; ++b) {
     BlockTotals local;
-    contact_kernel(*this, unitFirstSphere(b), unitFirstSphere(b + 1), local);
+    contact_kernel(*this, unitFirstClump(b), unitFirstClump(b + 1), local);
     block_totals[static_cast<size_t>(b)] = local;
   }
 }
@@ -397,37 +421,21 @@ void World::Impl::finishContacts(StepStats& stats) {
 }
 
 void World::Impl::reduceClump(int c) {
-  // + 0: a -0 component of gravity would otherwise keep its sign only while no idle pair is listed.
-  Vec3 f = mass[c] * def.gravity + Vec3::Zero();
-  Vec3 t = Vec3::Zero();
+  // force[c] and torque[c] hold what the contact loop summed for the pairs c's spheres own and its walls,
+  // from +0: a -0 component of gravity does not survive the sum, contacts or not.
+  Vec3 f = mass[c] * def.gravity + force[c];
+  Vec3 t = torque[c];
   if (!ext_force.empty()) {
     f += ext_force[c];
     t += ext_torque[c];
   }
-  const bool rolling = any_rolling;
-  // Pairs out of force hold zero records (contactBlock): summing them all avoids a mispredicted branch
-  // per pair, three of four pairs in a dense bed being out of contact.
-  const int first = clump_first[c];
-  const int last = clumpSphereEnd(c);
-  // Pairs the clump's spheres own, then those where it is the partner: a fixed order for any thread count.
-  for (int p = owner_start[first]; p < owner_start[last]; ++p) {
-    f += pair_force[p].force;
-    t += pair_force[p].torque;
-    if (rolling) t += pair_roll_torque[p];
-  }
+  // Then the pairs where c is the partner, in pair order. Pairs out of force hold zero records
+  // (contactBlock): summing them all avoids a mispredicted branch per pair, three of four pairs in a dense
+  // bed being out of contact.
   for (int e = adj_start[c]; e < adj_start[c + 1]; ++e) {
-    const int p = adj[e].pair;
-    const PairForce& rec = pair_force[p];
-    const Vec3 first_to_here = pos[c] - pos[adj[e].first_clump];
+    const PairForce& rec = pair_force[adj[e]];
     f -= rec.force;
-    t += first_to_here.cross(rec.force) - rec.torque;
-    if (rolling) t -= pair_roll_torque[p];
-  }
-  for (int p = wall_start[first]; p < wall_start[last]; ++p) {
-    const WallForce& rec = wpair_force[p];
-    f += rec.force;
     t += rec.torque;
-    if (rolling) t += wpair_roll_torque[p];
   }
   if (any_local_damping) {
     // PFC local damping: each component reduced by alpha |F| against the (half-step) velocity.

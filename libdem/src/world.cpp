@@ -449,8 +449,6 @@ void World::Impl::prepare() {
   if (any_rolling) {
     pair_roll.resize(np, Vec3::Zero());
     wpair_roll.resize(nw, Vec3::Zero());
-    pair_roll_torque.resize(np, Vec3::Zero());
-    wpair_roll_torque.resize(nw, Vec3::Zero());
   }
   if (any_mastic) {
     pair_mastic.resize(np);
@@ -783,11 +781,9 @@ std::size_t World::memoryBytes() const {
            bytes(m.wall_spring) + bytes(m.pair_params);
   total +=
       bytes(m.pair_i) + bytes(m.pair_j) + bytes(m.owner_start) + bytes(m.pair_shear) + bytes(m.pair_roll);
-  total += bytes(m.pair_active) + bytes(m.pair_force) + bytes(m.pair_roll_torque) + bytes(m.adj_start) +
-           bytes(m.adj);
+  total += bytes(m.pair_active) + bytes(m.pair_force) + bytes(m.adj_start) + bytes(m.adj);
   total += bytes(m.wpair_s) + bytes(m.wpair_w) + bytes(m.wall_start) + bytes(m.wpair_shear) +
-           bytes(m.wpair_roll) + bytes(m.wpair_active) + bytes(m.wpair_force) + bytes(m.wpair_roll_torque) +
-           bytes(m.wpair_wall_vel);
+           bytes(m.wpair_roll) + bytes(m.wpair_active) + bytes(m.wpair_force) + bytes(m.wpair_wall_vel);
   total +=
       bytes(m.pair_mastic) + bytes(m.pair_live) + bytes(m.old_bi) + bytes(m.old_bj) + bytes(m.old_bstate);
   total += bytes(m.cell_start) + bytes(m.cell_items) + bytes(m.sphere_cell) + bytes(m.block_totals);

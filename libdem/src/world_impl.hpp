@@ -79,25 +79,16 @@ struct MasticState {
   Vec3 us_kelvin = Vec3::Zero();  ///< Burger's shear Kelvin displacement, m, world frame
 };
 
-/// Per-pair force record written by the pair kernel and summed per clump in a fixed order.
-/// The second clump's torque follows from the first's: both arms end at the same contact point, so
-/// t_second = -torque + (x_second - x_first) x force. Storing one torque instead of a normal moment and an
-/// overlap keeps the record at 48 bytes (the Verlet list holds about four pairs per contact).
+/// Per-pair record of what a pair puts on its partner (second sphere's) clump, written by the pair kernel
+/// and summed per clump in a fixed order; the first clump's share is summed in the pair kernel itself.
 struct PairForce {
-  Vec3 force;   ///< on the first sphere's clump, N
-  Vec3 torque;  ///< of force about the first clump's centre of mass, N m
-};
-
-/// A pair seen from its second sphere's clump.
-struct PartnerPair {
-  int pair;
-  int first_clump;
+  Vec3 force;   ///< on the first sphere's clump (the partner takes -force), N
+  Vec3 torque;  ///< on the partner clump, about its centre of mass (rolling torque included), N m
 };
 
 /// Sphere-wall force record; the overlap feeds the wall servo every step.
 struct WallForce {
-  Vec3 force;   ///< on the sphere's clump, N
-  Vec3 torque;  ///< about the clump's centre of mass, N m
+  Vec3 force;  ///< on the sphere's clump, N
   double half_overlap;
 };
 
@@ -333,11 +324,9 @@ struct World::Impl {
   std::vector<Vec3> pair_roll;   ///< rolling spring (rolling on)
   std::vector<std::uint8_t> pair_active;
   std::vector<PairForce> pair_force;
-  std::vector<Vec3> pair_roll_torque;
-  /// Per clump, the pairs where its sphere is the partner (pair_j), with the clump of the pair's first
-  /// sphere: the force sums then reach the other clump's centre without two dependent loads.
+  /// Per clump, the pairs where its sphere is the partner (pair_j), in pair order.
   std::vector<int> adj_start;
-  std::vector<PartnerPair> adj;
+  std::vector<int> adj;
   // mastic only (any_mastic): bond state, and pairs in force (touching or bonded) for the force sums
   std::vector<MasticState> pair_mastic;
   std::vector<std::uint8_t> pair_live;
@@ -348,7 +337,6 @@ struct World::Impl {
   std::vector<Vec3> wpair_shear, wpair_roll;
   std::vector<std::uint8_t> wpair_active;
   std::vector<WallForce> wpair_force;
-  std::vector<Vec3> wpair_roll_torque;
   std::vector<Vec3> wpair_wall_vel;  ///< wall surface velocity at the contact (wall work)
 
   // ---- cell list scratch
@@ -422,11 +410,6 @@ struct World::Impl {
   /// of the scene whatever the clump numbering, and few contacts cross between threads.
   std::vector<int> unitsAlongWidestAxis() const;
   void chooseUnitOrder();  ///< index order or unitsAlongWidestAxis, whichever keeps threads apart (rebuild)
-  /// First owner sphere of unit u (numSpheres() for u = numUnits()).
-  int unitFirstSphere(int u) const {
-    const int c = unitFirstClump(u);
-    return c < numClumps() ? clump_first[static_cast<size_t>(c)] : numSpheres();
-  }
   // Counts made inside the parallel per-clump passes, so the serial checks of a step need no loop of their
   // own (a serial loop over the clumps caps what a second thread gains).
   int clumps_past_skin = -1;  ///< by the last kickDriftPlace; -1 = not counted
@@ -442,7 +425,9 @@ struct World::Impl {
   bool skinShrinkPays() const;  ///< auto skin: rebuilding now with a thinner skin saves more than it costs
 
   // narrow phase and contact forces (narrow_phase.cpp)
-  void computeContactForces(StepStats& stats);  ///< startContacts, contactUnits on all units, finishContacts
+  /// startContacts, contactUnits on all units, finishContacts. Leaves in force[c] and torque[c] the share of
+  /// the pairs clump c's spheres own and of its wall pairs, which reduceForces completes.
+  void computeContactForces(StepStats& stats);
   void startContacts();
   void contactUnits(int b0, int b1);
   void finishContacts(StepStats& stats);  ///< totals of the blocks, in block order
@@ -464,6 +449,9 @@ struct World::Impl {
 
   // stability estimate (energy.cpp)
   double criticalTimeStep() const;
+  /// Bound on omega^2 of clump c's rotation (shape its shape) with every member sphere held by one spring of
+  /// stiffness k at its surface, 1/s^2; 0 when no axis turns.
+  double rotationalStiffnessBound(const ShapeData& shape, int c, double k) const;
 
   int numSpheres() const { return static_cast<int>(sph_rad.size()); }
   int numClumps() const { return static_cast<int>(pos.size()); }

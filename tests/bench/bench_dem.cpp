@@ -212,9 +212,13 @@ void BM_DenseBed(benchmark::State& state) {
   // numbered, layer by layer: each thread's run of consecutive clumps is then a thin horizontal sheet of
   // the bed, 10 cells wide and ~4 clumps thin, unless the threads take slabs (README, "Threads"). 2: as 0,
   // with a shape per clump (a compacted mixture's stones): the same bits as 0.
+  // Law 1 (fifth argument): the contact law of tests/bench/gyratory_100mm.json's stones, restitution 0.3
+  // and local damping 0.3, whose viscous dashpots take the compaction's own branch of the contact kernel.
   const auto storage = state.range(2);
-  Scene scene = fallingScene(n, static_cast<int>(state.range(1)), 1.0, 0.0, 2e-6,
-                             state.range(3) == 1 ? 0.0 : kPeerSkin, storage != 1, storage == 2);
+  const bool compaction_law = state.range(4) == 1;
+  Scene scene = fallingScene(n, static_cast<int>(state.range(1)), compaction_law ? 0.3 : 1.0,
+                             compaction_law ? 0.3 : 0.0, 2e-6, state.range(3) == 1 ? 0.0 : kPeerSkin,
+                             storage != 1, storage == 2);
   for (int c = 0; c < scene.world->numClumps(); ++c) {
     const Pose& pose = cache[n][static_cast<size_t>(c)];
     scene.world->setPose(c, pose.x, pose.q);
@@ -242,12 +246,13 @@ void args(benchmark::internal::Benchmark* b) {
 }
 
 /// Dense bed: N, threads, storage (0 libdem's sort, 1 as numbered, 2 sorted with a shape per clump), skin
-/// (0 the peers' 0.5 mm, 1 automatic).
+/// (0 the peers' 0.5 mm, 1 automatic), law (0 the peers', 1 the compaction's damped one).
 void bedArgs(benchmark::internal::Benchmark* b) {
   for (int n : {1000, 4000})
     for (int t : {1, 2}) {
-      for (int storage : {0, 1, 2}) b->Args({n, t, storage, 0});
-      b->Args({n, t, 0, 1});
+      for (int storage : {0, 1, 2}) b->Args({n, t, storage, 0, 0});
+      b->Args({n, t, 0, 1, 0});
+      b->Args({n, t, 2, 0, 1});
     }
   b->Iterations(benchSteps())->Unit(benchmark::kMillisecond)->UseRealTime();
 }
