@@ -4,8 +4,6 @@
 #include <cmath>
 #include <limits>
 
-#include <Eigen/Eigenvalues>
-
 #include "contact_models.hpp"
 #include "wall_geometry.hpp"
 #include "world_impl.hpp"
@@ -130,31 +128,6 @@ std::vector<ContactInfo> World::contacts() const {
 // Linear law: every member sphere may carry a contact of the stiffest partner, so a clump's translational
 // stiffness is n k and its rotational stiffness about the centroid sum k (|b| + r)^2; the critical step of
 // the damped oscillator is 2 / w (sqrt(1 + zeta^2) - zeta). Hertz: the Rayleigh step of the smallest sphere.
-double World::Impl::rotationalStiffnessBound(const ShapeData& shape, int c, double k) const {
-  // A spring of stiffness k at a point p = b + r n of member sphere (b, r), in any direction u, stiffens
-  // the rotation by k (p x u)(p x u)^T, and for every unit e, |e . (p x u)| <= |e x b| + r. Young's
-  // inequality with t = r / |b| turns that into a matrix bound, exact for e normal to b:
-  //   (|e x b| + r)^2 <= e^T [(1 + r / |b|)(|b|^2 I - b b^T) + (r^2 + r |b|) I] e.
-  // The largest eigenvalue of I^-1/2 K I^-1/2 over the summed bounds K bounds omega^2. The former bound,
-  // sum k (|b| + r)^2 over the smallest moment, charged a stone's long axis with the arms of its far ends:
-  // for the 12-sphere fines of the 15,000-stone specimen it was 1.34x tighter than this one.
-  Mat3 bound = Mat3::Zero();
-  for (int s = 0; s < shape.count; ++s) {
-    const Vec3& b = shape_body[static_cast<size_t>(shape.first + s)];
-    const double r = shape_radius[static_cast<size_t>(shape.first + s)];
-    const double len = b.norm();
-    bound.diagonal().array() += r * r + r * len;
-    if (len > 0.0) bound += (1.0 + r / len) * (len * len * Mat3::Identity() - b * b.transpose());
-  }
-  // Principal frame: the moments are the diagonal of I. A dropped axis does not turn (rigid_axis).
-  Vec3 scale = Vec3::Zero();
-  for (int a = 0; a < 3; ++a)
-    if (inv_moments[c](a) > 0.0) scale(a) = std::sqrt(inv_moments[c](a));
-  if (scale.isZero()) return 0.0;
-  const Mat3 scaled = k * (scale.asDiagonal() * bound * scale.asDiagonal());
-  return Eigen::SelfAdjointEigenSolver<Mat3>(scaled, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
-}
-
 double World::Impl::criticalTimeStep() const {
   double best = std::numeric_limits<double>::infinity();
   const size_t nm = materials.size();
@@ -194,8 +167,14 @@ double World::Impl::criticalTimeStep() const {
     const double z = zmax[static_cast<size_t>(clump_material[c])];
     const double damp = std::sqrt(1.0 + z * z) - z;
     best = std::min(best, 2.0 * std::sqrt(mass[c] / (shape.count * k)) * damp);
-    const double omega2 = rotationalStiffnessBound(shape, c, k);
-    if (omega2 > 0.0) best = std::min(best, 2.0 / std::sqrt(omega2) * damp);
+    double krot = 0.0;
+    for (int s = 0; s < shape.count; ++s) {
+      const double arm = shape_body[static_cast<size_t>(shape.first + s)].norm() +
+                         shape_radius[static_cast<size_t>(shape.first + s)];
+      krot += k * arm * arm;
+    }
+    for (int a = 0; a < 3; ++a)
+      if (inv_moments[c](a) > 0.0) best = std::min(best, 2.0 * std::sqrt(moments[c](a) / krot) * damp);
   }
   return best;
 }

@@ -466,10 +466,11 @@ void World::Impl::prepare() {
   // Before the first step the order is free (no history depends on it): sort now, from where the clumps
   // start. A checkpoint's order stands.
   if (def.sort_clumps && step == 0 && !order_loaded) {
-    reorderClumps(spaceFillingOrder());
+    reorderClumps(spaceFillingOrder());  // lays the shapes out in the new order too
     sort_pending = false;
+  } else {
+    layoutShapes();
   }
-  layoutShapes();
   prepared = true;
   updateSpheres();
   last_rebuild_step = step;  // a fresh start: the old lists say nothing about the new skin

@@ -449,9 +449,6 @@ struct World::Impl {
 
   // stability estimate (energy.cpp)
   double criticalTimeStep() const;
-  /// Bound on omega^2 of clump c's rotation (shape its shape) with every member sphere held by one spring of
-  /// stiffness k at its surface, 1/s^2; 0 when no axis turns.
-  double rotationalStiffnessBound(const ShapeData& shape, int c, double k) const;
 
   int numSpheres() const { return static_cast<int>(sph_rad.size()); }
   int numClumps() const { return static_cast<int>(pos.size()); }

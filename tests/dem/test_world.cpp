@@ -274,33 +274,6 @@ TEST(Failures, InitialOverlapBeyondLimitIsReported) {
   EXPECT_EQ(st.bad_clump, 1);  // the smaller sphere's clump
 }
 
-TEST(TimeStep, ARodIsBoundByTheArmsAboutEachAxis) {
-  // Three disjoint spheres on the x axis (centres -a, 0, a): the rotation about the rod's own axis has
-  // the smallest moment but only the spheres' radii as arms. The bound k [(1 + r/|b|)(|b|^2 I - b b^T) +
-  // (r^2 + r|b|) I] summed over the spheres is diagonal here: about x, 2 (r^2 + r a) + r^2; about y and z,
-  // 2 (a + r)^2 + r^2. The former bound, k sum (|b| + r)^2 over the smallest moment, gave a step 0.56x as
-  // long.
-  const double r = 0.01, a = 2.5 * r, k = 1e6;
-  dem::WorldDef def;
-  dem::World world(def);
-  dem::MaterialDef mat;
-  mat.normal_stiffness = k;
-  mat.tangential_stiffness = 0.5 * k;
-  mat.restitution = 1.0;
-  world.addMaterial(mat);
-  dem::ClumpShapeDef shape;
-  for (double x : {-a, 0.0, a}) shape.spheres.push_back({Vec3(x, 0, 0), r});
-  world.addShape(shape);
-  world.addClump({});
-  const double ms = world.mass(0) / 3.0;
-  EXPECT_NEAR(ms, 2650.0 * 4.0 / 3.0 * 3.14159265358979323846 * r * r * r, 1e-9 * ms);
-  const double ix = 3 * 0.4 * ms * r * r, iy = ix + 2 * ms * a * a;
-  const double kx = 2 * (r * r + r * a) + r * r, ky = 2 * (a + r) * (a + r) + r * r;
-  const double omega2 = k * std::max(kx / ix, ky / iy);
-  EXPECT_NEAR(world.stableTimeStep(), 2.0 / std::sqrt(omega2), 1e-9 * world.stableTimeStep());
-  EXPECT_LT(world.stableTimeStep(), 2.0 * std::sqrt(world.mass(0) / (3 * k)));  // rotation still limits
-}
-
 TEST(TimeStep, AutoStepIsSafetyTimesCritical) {
   dem::WorldDef def;
   def.time_step = 0.0;
