@@ -35,7 +35,7 @@ struct Contact {
 /// length changes by a few parts in 1e8, so the inverse square root is a short series in the relative
 /// change e = new2 / len2 - 1 (first omitted term 35/128 e^4, below 3e-17 for |e| < 1e-4). 1 / len2 is known
 /// before the projection that gives new2, so the contact's chain of dependent operations holds no division
-/// here.
+/// here; a larger change (a turn of more than about 1e-2 rad in one step) takes the exact, dividing path.
 CLUMPKIT_PAIR_INLINE void restoreLength(Vec3& v, double len2, double new2) {
   if (!(new2 > 0.0)) return;
   const double e = (new2 - len2) * (1.0 / len2);

@@ -139,12 +139,12 @@ struct Rotor {
 
 /// Splits a step's per-clump loops among the threads: thread t takes one contiguous range of clump units
 /// (kClumpUnit clumps each), or of the units in the order set by setOrder (slabs across the scene,
-/// chooseUnitOrder), in the drift, the contact loop (by owner sphere) and the force sums alike, so
-/// a clump's data stays in one core's cache through the step and only clumps that touch across the
-/// boundary cross between cores. The ranges are sized from how fast each thread got through its range in
-/// the earlier steps. The two cores of the CI machine's VM run at speeds that differ by up to a third and
-/// swap from minute to minute, and an equal split waits for the slower core at every stage. Each index
-/// writes only its own outputs, so the results do not depend on the split.
+/// chooseUnitOrder), in the drift, the contact loop (by the clump that owns a pair's first sphere) and the
+/// force sums alike, so a clump's data stays in one core's cache through the step and only clumps that touch
+/// across the boundary cross between cores. The ranges are sized from how fast each thread got through its
+/// range in the earlier steps. The two cores of the CI machine's VM run at speeds that differ by up to a
+/// third and swap from minute to minute, and an equal split waits for the slower core at every stage. Each
+/// index writes only its own outputs, so the results do not depend on the split.
 class ThreadSplit {
  public:
   /// Runs f(u0, u1) over each thread's share of the units [0, units), as runs of consecutive units, and
