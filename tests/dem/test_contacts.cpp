@@ -330,13 +330,16 @@ struct CloudResult {
   int most_contacts = 0;
 };
 
-// 216 dumbbells on a jittered lattice, thrown at the cloud's centre with spins: enough clumps for many
-// 16-clump units, so that on two threads many pairs join clumps that different threads sum.
-CloudResult collideCloud(double rolling_friction, int threads) {
+constexpr int kCloudSide = 6;
+constexpr int kCloudClumps = kCloudSide * kCloudSide * kCloudSide;
+
+// 216 dumbbells on a jittered lattice, thrown at the cloud's centre with spins, on two threads: enough
+// clumps for many 16-clump units, so that many pairs join clumps that different threads sum.
+CloudResult collideCloud(double rolling_friction) {
   dem::WorldDef def;
   def.gravity = Vec3::Zero();
   def.time_step = 5e-6;
-  def.threads = threads;
+  def.threads = 2;
   dem::World world(def);
   auto m = material(0.5, 0.5);
   m.rolling_friction = rolling_friction;
@@ -349,19 +352,21 @@ CloudResult collideCloud(double rolling_friction, int threads) {
   auto jitter = [](int i, int k) { return std::sin(12.9898 * i + 78.233 * k) * 0.5; };
   const double spacing = 4.0 * kR;
   CloudResult r;
-  for (int i = 0; i < 216; ++i) {
-    const Vec3 cell(i % 6 - 2.5, (i / 6) % 6 - 2.5, i / 36 - 2.5);
+  const double mid = 0.5 * (kCloudSide - 1);
+  for (int i = 0; i < kCloudClumps; ++i) {
+    const Vec3 cell(i % kCloudSide - mid, (i / kCloudSide) % kCloudSide - mid,
+                    i / (kCloudSide * kCloudSide) - mid);
     dem::ClumpDef c;
     c.shape = sid;
     c.material = mat;
     c.position = spacing * cell + 0.3 * kR * Vec3(jitter(i, 0), jitter(i, 1), jitter(i, 2));
-    const Eigen::Vector3d axis = Vec3(jitter(i, 3), jitter(i, 4), 0.6).normalized();
+    const Vec3 axis = Vec3(jitter(i, 3), jitter(i, 4), 0.6).normalized();
     c.orientation = dem::Quat(Eigen::AngleAxisd(2.0 * jitter(i, 5), axis));
     c.velocity = -20.0 * c.position + Vec3(0.05, -0.02, 0.01);
     c.angular_velocity = 40.0 * Vec3(jitter(i, 6), jitter(i, 7), jitter(i, 8));
     world.addClump(c);
   }
-  for (dem::ClumpId c = 0; c < 216; ++c) {
+  for (dem::ClumpId c = 0; c < kCloudClumps; ++c) {
     const Vec3 p = world.mass(c) * world.velocity(c);
     r.momentum_scale += p.norm();
     r.angular_momentum_scale += world.position(c).norm() * p.norm();
@@ -378,8 +383,8 @@ TEST(ClumpContact, ACollidingCloudOnTwoThreadsConservesMomentumWithRollingResist
   // The pair loop sums each clump's own pairs and hands the partner its share (force, and the torque
   // about its centre with the rolling couple reversed); a share lost, counted twice or with the wrong
   // sign breaks these balances.
-  const auto rolling = collideCloud(0.2, 2);
-  const auto free_rolling = collideCloud(0.0, 2);
+  const auto rolling = collideCloud(0.2);
+  const auto free_rolling = collideCloud(0.0);
   ASSERT_GT(rolling.most_contacts, 150);
   EXPECT_LT((rolling.end.momentum - rolling.start.momentum).norm(), 1e-13 * rolling.momentum_scale);
   EXPECT_LT((rolling.end.angular_momentum - rolling.start.angular_momentum).norm(),
