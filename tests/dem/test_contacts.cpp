@@ -119,6 +119,45 @@ TEST(Friction, FirstStepStretchesTheSpringByOneStep) {
   EXPECT_EQ(tangential(true), once);
 }
 
+// A tangential spring is carried into the new tangent plane with its length kept. Within a step the normal
+// turns little and the length is restored by a short series; a turn beyond about 1e-2 rad takes the exact
+// path. Here the pair is turned rigidly by 0.5 rad between two steps (its relative velocity stays ~0), so
+// the spring must come out of the carry with its old length, turned by 0.5 rad with the pair. The series
+// alone would be wrong by ~8e-4 of the length at this turn.
+TEST(Friction, TheSpringKeepsItsLengthThroughALargeTurnOfTheNormal) {
+  // The first half kick of the second step still acts: the spring's own force and torque make the balls
+  // slide back by ~(dt^2 k_t / m) of the spring's length, and the normal force, along the old normal, has
+  // a tangential part after the turn. A short step and a light normal force keep both below 1e-7.
+  const double dt = 1e-7, overlap = 1e-7, slide = 1.0, turn = 0.5;  // s, m, m/s, rad
+  Rig rig(material(1.0, 10.0), Vec3::Zero(), dt);
+  const dem::ClumpId a = rig.add(Vec3::Zero());
+  const dem::ClumpId b = rig.add(Vec3(2 * kR - overlap, 0, 0));
+  rig.world.setVelocity(b, Vec3(0, slide, 0), Vec3::Zero());
+  auto tangential = [&]() {
+    const auto contacts = rig.world.contacts();
+    EXPECT_EQ(contacts.size(), 1u);
+    if (contacts.empty()) return Vec3(Vec3::Zero());
+    const auto& c = contacts[0];
+    const Vec3 n = (rig.world.spherePosition(c.sphere_b) - rig.world.spherePosition(c.sphere_a)).normalized();
+    return Vec3(c.force - c.force.dot(n) * n);
+  };
+  rig.world.step();
+  const Vec3 before = tangential();
+  ASSERT_GT(before.norm(), 0.0);
+
+  // Turn the pair about z through its contact point, and stop it.
+  const Vec3 mid = 0.5 * (rig.world.position(a) + rig.world.position(b));
+  const Eigen::AngleAxisd rot(turn, Vec3::UnitZ());
+  for (const dem::ClumpId id : {a, b}) {
+    rig.world.setPose(id, mid + rot * (rig.world.position(id) - mid), dem::Quat(rot));
+    rig.world.setVelocity(id, Vec3::Zero(), Vec3::Zero());
+  }
+  rig.world.step();
+  const Vec3 after = tangential();
+  EXPECT_NEAR(after.norm(), before.norm(), 1e-6 * before.norm());
+  EXPECT_NEAR((after.normalized() - rot * before.normalized()).norm(), 0.0, 1e-6);
+}
+
 TEST(HertzContact, StaticForceFollowsHertz) {
   Rig rig(material(0.5, 0.0, dem::ContactLaw::Hertz));
   const double overlap = 2e-5;
