@@ -505,8 +505,8 @@ void volumetricsAt(const SpecimenVolumes& v, double mould_diameter_mm, double he
 }
 
 /// A compaction checkpoint: where the run was and what it had measured, then the world's own bit-for-bit
-/// checkpoint. A gyratory run writes checkpoint.bin after the load ramp and after every gyration; every
-/// run writes settled.bin once the specimen has settled, which may start any procedure.
+/// checkpoint. A gyratory run writes checkpoint.bin once the platen has seated and after every gyration;
+/// every run writes settled.bin once the specimen has settled, which may start any procedure.
 struct CompactionCheckpoint {
   bool settled_only = false;  ///< settled.bin: the settled specimen, before any procedure
   std::string fingerprint;    ///< MixtureConfig::fingerprint (settled.bin: specimen_fingerprint)
@@ -523,10 +523,19 @@ struct CompactionCheckpoint {
 // day's second session.
 // Version 4: libdem stores the clumps in its own order (sorted at the first step and after settling).
 // Version 5: the column is poured testing member spheres, not bounding spheres (other stones per clump id).
-constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 5";
+// Version 6: the gyrations start once the platen has seated (a gyratory checkpoint's history has the hold).
+constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 6";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
 constexpr const char* kSettledCheckpointFile = "settled.bin";
 constexpr double kPlatenMaxSpeed = 0.2;  ///< m/s: the servo platen's speed cap
+constexpr double kSeatMaxS = 1.0;        ///< s: longest hold for the platen to seat before the gyrations
+
+/// The servo platen carries its target force (95 %) and has slowed below a tenth of its speed cap: the
+/// specimen holds the pressure, and gyrating may begin.
+bool platenSeated(const dem::WallState& platen, double target_force) {
+  const double carried = -platen.force.dot(platen.normal);
+  return carried >= 0.95 * target_force && platen.velocity.norm() <= 0.1 * platen.def.servo_max_speed;
+}
 
 /// A row's measured values in compaction.csv order (after the gyration number).
 constexpr double CompactionRow::*kRowValues[] = {&CompactionRow::time,
@@ -895,6 +904,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   };
 
   const ProcedureConfig& proc = config.procedure;
+  double gyration_start = 0.0;  // gyratory: simulated time at which the first gyration began, s
   if (proc.type == ProcedureType::Settle) {
     record(0);  // the poured specimen, the platen resting on its highest stone without load
   } else if (proc.type == ProcedureType::Static) {
@@ -936,6 +946,28 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
         world.wall(platen_id).def.servo_target_force = target_force * static_cast<double>(step) / ramp_steps;
         failIfBad(world.step(), "load");
       }
+      // Then hold it, untilted, until the platen carries it, as the laboratory's ram closes on the loose mix
+      // before the first gyration. Without this the platen, at its speed cap, was still catching up with
+      // the poured specimen in the first gyrations (20-40 mm at 0.2 m/s is 5-10 gyrations of 0.02 s), so
+      // the heights there, N_ini's among them, depended on the period.
+      const auto seat_limit = static_cast<std::int64_t>(std::ceil(kSeatMaxS / dt));
+      std::int64_t seat_steps = 0;
+      Progress seat("seat", seat_limit, "steps");  // counts against the limit: it ends early
+      char extra[64];
+      while (!platenSeated(world.wall(platen_id), target_force) && seat_steps < seat_limit) {
+        failIfBad(world.step(), "load");
+        if (++seat_steps % 256 == 0) {
+          std::snprintf(extra, sizeof extra, "height %.2f mm", height_mm());
+          seat.update(seat_steps, extra);
+        }
+      }
+      std::snprintf(extra, sizeof extra, "height %.2f mm", height_mm());
+      seat.finish(extra);
+      if (seat_steps == seat_limit)
+        std::fprintf(stderr, "compact: warning: the platen did not seat within %.2g s; gyrating anyway\n",
+                     kSeatMaxS);
+      std::fprintf(stderr, "compact: platen seated after %.3g s at %.2f mm\n",
+                   static_cast<double>(ramp_steps + seat_steps) * dt, height_mm());
       record(0);
       checkpoint.gyration_start = world.time();
       saveCheckpoint(0);
@@ -946,6 +978,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     if (resuming) gyrate.resumeFrom(resumed.gyrations_done);
     // The tilt is eased in over the first quarter gyration so the mould does not jerk the specimen.
     const double t0 = checkpoint.gyration_start;
+    gyration_start = t0;
     for (int g = resuming ? resumed.gyrations_done + 1 : 1; g <= proc.gyrations; ++g) {
       for (std::int64_t k = 0; k < steps_per_gyration; ++k) {
         const double t = world.time() - t0;
@@ -1111,6 +1144,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   summary["stable_time_step_s"] = world.stableTimeStep();  // "auto" uses time_step_safety of it
   summary["time_step_safety"] = config.time_step_safety;
   summary["settled_after_s"] = static_cast<double>(settled_at) * dt;
+  // The load ramp and the hold until the platen seated.
+  if (gyratory) summary["seated_after_s"] = gyration_start - static_cast<double>(settled_at) * dt;
   summary["simulated_time_s"] = world.time();
   summary["wall_time_s"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();

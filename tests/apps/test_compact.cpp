@@ -197,4 +197,41 @@ TEST(Compact, SettledSpecimenStartsAnyProcedure) {
   EXPECT_FALSE(std::filesystem::exists(dir / "refused" / "out" / "summary.json"));
 }
 
+// The gyrations start once the platen carries the pressure, as in the laboratory. Poured, this specimen
+// stands 5 mm above its pressed height (21.2 mm after 0.06 s of a static press), and the platen moves at
+// most 0.2 m/s: without the hold the gyrations began with the platen at 26.5 mm (period 0.02 s) or 27.0 mm
+// (0.01 s), still closing on the stones at 2 mm per gyration of 0.01 s. Seated, gyration 0 is the pressed
+// specimen whatever the period (21.8 mm: the static press consolidates it 3 % further).
+TEST(Compact, GyrationsStartFromASeatedSpecimen) {
+  const auto dir = scratchDir("compact_seated");
+  json pressed = mediumMixture();
+  pressed["procedure"] = {{"type", "static"}, {"pressure_kpa", 600}, {"ramp_s", 0.01}, {"hold_s", 0.05}};
+  std::filesystem::create_directories(dir / "static");
+  const auto pressed_run = runClumpkit("compact " + writeMixture(dir / "static", pressed) + " -o " +
+                                       (dir / "static" / "out").string());
+  ASSERT_EQ(pressed_run.exit_code, 0) << pressed_run.output;
+  std::string header;
+  const double pressed_mm = readCsv(dir / "static" / "out" / "compaction.csv", &header).back()[2];
+  const std::string settled = (dir / "static" / "out" / "settled.bin").string();
+  std::vector<std::vector<double>> heights;  // per period, gyrations 0 to 6
+  for (const double period : {0.01, 0.02}) {
+    json gyratory = mediumMixture();
+    gyratory["procedure"]["period_s"] = period;
+    const auto sub = dir / ("period_" + std::to_string(period));
+    std::filesystem::create_directories(sub);
+    const auto run = runClumpkit("compact " + writeMixture(sub, gyratory) + " -o " + (sub / "out").string() +
+                                 " --resume " + settled);
+    ASSERT_EQ(run.exit_code, 0) << run.output;
+    EXPECT_NE(run.output.find("platen seated after"), std::string::npos) << run.output;
+    const json summary = json::parse(clumpkit::test::readFile(sub / "out" / "summary.json"));
+    EXPECT_GT(summary["seated_after_s"].get<double>(), 0.25 * period);
+    std::vector<double> h;
+    for (const auto& row : readCsv(sub / "out" / "compaction.csv", &header)) h.push_back(row[2]);
+    ASSERT_EQ(h.size(), 7u);
+    EXPECT_NEAR(h[0], pressed_mm, 0.05 * pressed_mm) << "period " << period;
+    heights.push_back(h);
+  }
+  EXPECT_NEAR(heights[0][0], heights[1][0], 0.005 * pressed_mm);
+}
+
 }  // namespace
