@@ -888,6 +888,11 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     p.def.servo_target_force = 0.0;
   }
   auto height_mm = [&] { return world.wall(platen_id).point.z() / kMm; };
+  auto height_text = [&] {  // for the progress lines
+    char text[32];
+    std::snprintf(text, sizeof text, "height %.2f mm", height_mm());
+    return std::string(text);
+  };
   auto record = [&](int index) {
     CompactionRow row;
     row.gyration = index;
@@ -918,9 +923,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
       failIfBad(world.step(), "static");
       if (step % row_every == 0) {
         record(static_cast<int>(step / row_every));
-        char extra[64];
-        std::snprintf(extra, sizeof extra, "height %.2f mm", height_mm());
-        press.update(step, extra);
+        press.update(step, height_text());
       }
     }
     press.finish();
@@ -953,16 +956,11 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
       const auto seat_limit = static_cast<std::int64_t>(std::ceil(kSeatMaxS / dt));
       std::int64_t seat_steps = 0;
       Progress seat("seat", seat_limit, "steps");  // counts against the limit: it ends early
-      char extra[64];
       while (!platenSeated(world.wall(platen_id), target_force) && seat_steps < seat_limit) {
         failIfBad(world.step(), "load");
-        if (++seat_steps % 256 == 0) {
-          std::snprintf(extra, sizeof extra, "height %.2f mm", height_mm());
-          seat.update(seat_steps, extra);
-        }
+        if (++seat_steps % 256 == 0) seat.update(seat_steps, height_text());
       }
-      std::snprintf(extra, sizeof extra, "height %.2f mm", height_mm());
-      seat.finish(extra);
+      seat.finish(height_text());
       if (seat_steps == seat_limit)
         std::fprintf(stderr, "compact: warning: the platen did not seat within %.2g s; gyrating anyway\n",
                      kSeatMaxS);

@@ -73,6 +73,17 @@ struct Rig {
   }
 };
 
+/// The tangential part of the force of the world's one contact (zero, with a failure, if there is not
+/// exactly one).
+Vec3 soleTangentialForce(const dem::World& world) {
+  const auto contacts = world.contacts();
+  EXPECT_EQ(contacts.size(), 1u);
+  if (contacts.empty()) return Vec3::Zero();
+  const auto& c = contacts[0];
+  const Vec3 n = (world.spherePosition(c.sphere_b) - world.spherePosition(c.sphere_a)).normalized();
+  return c.force - c.force.dot(n) * n;
+}
+
 }  // namespace
 
 TEST(LinearContact, StaticForcesAreSpringTimesOverlap) {
@@ -106,12 +117,7 @@ TEST(Friction, FirstStepStretchesTheSpringByOneStep) {
       rig.world.setVelocity(moving, Vec3(0, slide, 0), Vec3::Zero());
     }
     rig.world.step();
-    const auto contacts = rig.world.contacts();
-    EXPECT_EQ(contacts.size(), 1u);
-    if (contacts.empty()) return 0.0;
-    const auto& c = contacts[0];
-    const Vec3 n = (rig.world.spherePosition(c.sphere_b) - rig.world.spherePosition(c.sphere_a)).normalized();
-    return (c.force - c.force.dot(n) * n).norm();
+    return soleTangentialForce(rig.world).norm();
   };
   const double once = tangential(false);
   // One step of sliding at ~1e-3 m/s: the half kicks change the sliding speed by ~1e-6 of itself.
@@ -133,16 +139,8 @@ TEST(Friction, TheSpringKeepsItsLengthThroughALargeTurnOfTheNormal) {
   const dem::ClumpId a = rig.add(Vec3::Zero());
   const dem::ClumpId b = rig.add(Vec3(2 * kR - overlap, 0, 0));
   rig.world.setVelocity(b, Vec3(0, slide, 0), Vec3::Zero());
-  auto tangential = [&]() {
-    const auto contacts = rig.world.contacts();
-    EXPECT_EQ(contacts.size(), 1u);
-    if (contacts.empty()) return Vec3(Vec3::Zero());
-    const auto& c = contacts[0];
-    const Vec3 n = (rig.world.spherePosition(c.sphere_b) - rig.world.spherePosition(c.sphere_a)).normalized();
-    return Vec3(c.force - c.force.dot(n) * n);
-  };
   rig.world.step();
-  const Vec3 before = tangential();
+  const Vec3 before = soleTangentialForce(rig.world);
   ASSERT_GT(before.norm(), 0.0);
 
   // Turn the pair about z through its contact point, and stop it.
@@ -153,7 +151,7 @@ TEST(Friction, TheSpringKeepsItsLengthThroughALargeTurnOfTheNormal) {
     rig.world.setVelocity(id, Vec3::Zero(), Vec3::Zero());
   }
   rig.world.step();
-  const Vec3 after = tangential();
+  const Vec3 after = soleTangentialForce(rig.world);
   EXPECT_NEAR(after.norm(), before.norm(), 1e-6 * before.norm());
   EXPECT_NEAR((after.normalized() - rot * before.normalized()).norm(), 0.0, 1e-6);
 }
