@@ -590,7 +590,6 @@ FusedStep World::Impl::fusedStep(double (&stage)[2]) {
     const bool rebuild_due = needsRebuild(past);
 #pragma omp master
     {
-      clumps_past_skin = past;
       rebuild = rebuild_due;
       t1 = omp_get_wtime();
     }

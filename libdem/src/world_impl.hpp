@@ -415,7 +415,7 @@ struct World::Impl {
   void chooseUnitOrder();  ///< index order or unitsAlongWidestAxis, whichever keeps threads apart (rebuild)
   // Counts made inside the parallel per-clump passes, so the serial checks of a step need no loop of their
   // own (a serial loop over the clumps caps what a second thread gains).
-  int clumps_past_skin = -1;  ///< by the last kickDriftPlace or fused step; -1 = not counted
+  int clumps_past_skin = -1;  ///< by the last kickDriftPlace; -1 = not counted
   int nonfinite_clumps = -1;  ///< by the last reduceForces with a kick; -1 = not counted
 
   // broad phase (broad_phase.cpp)
