@@ -542,7 +542,9 @@ struct CompactionCheckpoint {
 // Version 4: libdem stores the clumps in its own order (sorted at the first step and after settling).
 // Version 5: the column is poured testing member spheres, not bounding spheres (other stones per clump id).
 // Version 6: the gyrations start once the platen has seated (a gyratory checkpoint's history has the hold).
-constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 6";
+// Version 7: the default gyration period is 0.01 s; the fingerprint hashes the mixture as written, so a
+// run that left period_s to the default would otherwise continue at another period.
+constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 7";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
 constexpr const char* kSettledCheckpointFile = "settled.bin";
 constexpr double kPlatenMaxSpeed = 0.2;  ///< m/s: the servo platen's speed cap

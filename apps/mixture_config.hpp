@@ -29,7 +29,7 @@ struct ProcedureConfig {
   int gyrations = 100;
   double pressure_kpa = 600.0;
   double angle_deg = 1.25;
-  double period_s = 0.02;               ///< one gyration; fast by default (see README)
+  double period_s = 0.01;               ///< one gyration; fast by default (README, "Gyration speed")
   double ramp_s = 0.05, hold_s = 0.05;  ///< static: ramp to the pressure, then hold
   int load_steps = 50;                  ///< static: rows in compaction.csv
   int n_ini = 8, n_des = 100, n_max = 160;
