@@ -455,15 +455,31 @@ nlohmann::json coreJson(const Core& core, double fraction) {
   return j;
 }
 
-void failIfBad(const dem::StepStats& stats, const char* stage) {
-  if (stats.non_finite || stats.max_overlap_ratio > 0.5) {
+/// Stops the run on a non-finite state or on a member-sphere overlap beyond the mixture's max_overlap_ratio
+/// of the smaller radius, and keeps the largest overlap ratio seen: how soft the contacts are for the
+/// pressure (summary.json, and the checkpoints, so that a resumed run reports what a whole one does).
+struct StabilityCheck {
+  double limit = 0.5;
+  double largest = 0.0;
+  void operator()(const dem::StepStats& stats, const char* stage) {
+    largest = std::max(largest, stats.max_overlap_ratio);
+    if (!stats.non_finite && !(stats.max_overlap_ratio > limit)) return;
     std::ostringstream msg;
-    msg << stage << ": the simulation became unstable at step " << stats.step << " (clump " << stats.bad_clump
-        << (stats.non_finite ? ", non-finite values" : ", overlap beyond half a radius")
-        << "): the time step is too large for the stiffness, or the platen pressure too high for it";
+    msg << stage << ": the simulation became unstable at step " << stats.step << " (clump "
+        << stats.bad_clump;
+    if (stats.non_finite) {
+      msg << ", non-finite values): the time step is too large for the stiffness, or the platen pressure too "
+             "high for it";
+    } else {
+      msg << ", a sphere overlap of " << stats.max_overlap_ratio
+          << " of its radius, beyond max_overlap_ratio " << limit
+          << "): the contacts are too soft for the pressure (raise stone.normal_stiffness), or the "
+          << "time step too large for the stiffness; a run stopped by a slowly growing overlap may go on "
+          << "from its checkpoint.bin or settled.bin with a larger max_overlap_ratio (at most 1)";
+    }
     throw std::runtime_error(msg.str());
   }
-}
+};
 
 std::string csvNumber(double v) {
   char buffer[40];
@@ -532,6 +548,7 @@ struct CompactionCheckpoint {
   double gyration_start = 0.0;  ///< simulated time at which the gyrations began, s
   std::int64_t settled_at = 0;
   double settled_top = 0.0, settled_core_fraction = 0.0;
+  double largest_overlap_ratio = 0.0;  ///< seen so far (StabilityCheck)
   std::vector<CompactionRow> rows;
 };
 
@@ -543,7 +560,8 @@ struct CompactionCheckpoint {
 // Version 5: the column is poured testing member spheres, not bounding spheres (other stones per clump id).
 // Version 6: the gyrations start once the platen has seated (a gyratory checkpoint's history has the hold).
 // Version 7: the default gyration period is 0.01 s; the fingerprint hashes the mixture as written, so a
-// run that left period_s to the default would otherwise continue at another period.
+// run that left period_s to the default would otherwise continue at another period. The header keeps the
+// largest overlap ratio seen.
 constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 7";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
 constexpr const char* kSettledCheckpointFile = "settled.bin";
@@ -592,6 +610,7 @@ void writeCompactionCheckpoint(const fs::path& path, const CompactionCheckpoint&
   j["settled_at"] = c.settled_at;
   j["settled_top"] = exactNumber(c.settled_top);
   j["settled_core_fraction"] = exactNumber(c.settled_core_fraction);
+  j["largest_overlap_ratio"] = exactNumber(c.largest_overlap_ratio);
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& r : c.rows) {
     nlohmann::json row = nlohmann::json::array({r.gyration});
@@ -641,6 +660,7 @@ void readCompactionCheckpoint(const std::string& path, const MixtureConfig& conf
     c->settled_at = j.at("settled_at").get<std::int64_t>();
     c->settled_top = exactNumber(j.at("settled_top"));
     c->settled_core_fraction = exactNumber(j.at("settled_core_fraction"));
+    c->largest_overlap_ratio = exactNumber(j.at("largest_overlap_ratio"));
     for (const auto& r : j.at("rows")) {
       CompactionRow row;
       row.gyration = r.at(0).get<int>();
@@ -851,13 +871,16 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   Progress settle("settle", settle_steps, "steps");
   const std::int64_t check_every = std::max<std::int64_t>(1, static_cast<std::int64_t>(0.002 / dt));
   const bool settled = resuming || from_settled;
+  StabilityCheck check;
+  check.limit = config.max_overlap_ratio;
+  if (settled) check.largest = resumed.largest_overlap_ratio;
   std::int64_t settled_at = settled ? resumed.settled_at : settle_steps;
   // The column falls to a fraction of its poured height, and the clumps' order in memory (sorted at the
   // first step) spreads out with it: sort again each time the top has fallen by a third. The checks fall
   // on fixed steps, so the run stays the same on any thread count.
   double sorted_top = topOfParticles(world);
   for (std::int64_t step = 1; !settled && step <= settle_steps; ++step) {
-    failIfBad(world.step(), "settle");
+    check(world.step(), "settle");
     if (step % check_every == 0) {
       const double ke = kineticEnergy(world) / static_cast<double>(stones.size());
       const double top = topOfParticles(world);
@@ -894,6 +917,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     specimen.settled_at = settled_at;
     specimen.settled_top = settled_top;
     specimen.settled_core_fraction = settled_core_fraction;
+    specimen.largest_overlap_ratio = check.largest;
     writeCompactionCheckpoint(out / kSettledCheckpointFile, specimen, world);
   }
   const auto compaction_start = std::chrono::steady_clock::now();
@@ -943,7 +967,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     for (std::int64_t step = 1; step <= total_steps; ++step) {
       world.wall(platen_id).def.servo_target_force =
           target_force * std::min(1.0, static_cast<double>(step) / static_cast<double>(ramp_steps));
-      failIfBad(world.step(), "static");
+      check(world.step(), "static");
       if (step % row_every == 0) {
         record(static_cast<int>(step / row_every));
         press.update(step, height_text());
@@ -960,6 +984,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     checkpoint.settled_core_fraction = settled_core_fraction;
     auto saveCheckpoint = [&](int gyrations_done) {
       checkpoint.gyrations_done = gyrations_done;
+      checkpoint.largest_overlap_ratio = check.largest;
       checkpoint.rows = rows;
       writeCompactionCheckpoint(out / kCompactCheckpointFile, checkpoint, world);
     };
@@ -970,17 +995,17 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
       const auto ramp_steps = static_cast<std::int64_t>(std::ceil(0.25 * proc.period_s / dt));
       for (std::int64_t step = 1; step <= ramp_steps; ++step) {
         world.wall(platen_id).def.servo_target_force = target_force * static_cast<double>(step) / ramp_steps;
-        failIfBad(world.step(), "load");
+        check(world.step(), "load");
       }
       // Then hold it, untilted, until the platen carries it, as the laboratory's ram closes on the loose mix
       // before the first gyration. Without this the platen, at its speed cap, was still catching up with
-      // the poured specimen in the first gyrations (20-40 mm at 0.2 m/s is 5-10 gyrations of 0.02 s), so
-      // the heights there, N_ini's among them, depended on the period.
+      // the poured specimen in the first gyrations (20-40 mm at 0.2 m/s is 5-10 gyrations of 0.02 s, 10-20
+      // of 0.01 s), so the heights there, N_ini's among them, depended on the period.
       const auto seat_limit = static_cast<std::int64_t>(std::ceil(kSeatMaxS / dt));
       std::int64_t seat_steps = 0;
       Progress seat("seat", seat_limit, "steps");  // counts against the limit: it ends early
       while (!platenSeated(world.wall(platen_id), target_force) && seat_steps < seat_limit) {
-        failIfBad(world.step(), "load");
+        check(world.step(), "load");
         if (++seat_steps % 256 == 0) seat.update(seat_steps, height_text());
       }
       seat.finish(height_text());
@@ -1028,7 +1053,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
         m.point = Vec3(0, 0, 0.5 * world.wall(platen_id).point.z());
         m.normal = axis.normalized();
         m.angular_velocity = axis.cross(axis_rate);
-        failIfBad(world.step(), "gyratory");
+        check(world.step(), "gyratory");
       }
       record(g);
       saveCheckpoint(g);
@@ -1179,6 +1204,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   summary["time_step_s"] = dt;
   summary["stable_time_step_s"] = world.stableTimeStep();  // "auto" uses time_step_safety of it
   summary["time_step_safety"] = config.time_step_safety;
+  summary["max_overlap_ratio"] = config.max_overlap_ratio;
+  summary["largest_overlap_ratio"] = check.largest;
   summary["settled_after_s"] = static_cast<double>(settled_at) * dt;
   // The load ramp and the hold until the platen seated.
   if (gyratory) summary["seated_after_s"] = gyration_start - static_cast<double>(settled_at) * dt;

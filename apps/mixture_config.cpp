@@ -169,6 +169,7 @@ MixtureConfig parseMixture(const std::string& json_text, const std::string& file
     };
     asDoubles(kept);
     kept.erase("output");
+    kept.erase("max_overlap_ratio");
     auto hash = [](const nlohmann::json& j) {
       std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the canonical dump (keys sorted)
       for (const unsigned char ch : j.dump()) h = (h ^ ch) * 1099511628211ull;
@@ -256,6 +257,10 @@ MixtureConfig parseMixture(const std::string& json_text, const std::string& file
   if (r.has("time_step_safety")) {
     c.time_step_safety = r.positive("time_step_safety", c.time_step_safety);
     if (c.time_step_safety > 1.0) r.fail("time_step_safety", "must be in (0, 1]");
+  }
+  if (r.has("max_overlap_ratio")) {
+    c.max_overlap_ratio = r.positive("max_overlap_ratio", c.max_overlap_ratio);
+    if (c.max_overlap_ratio > 1.0) r.fail("max_overlap_ratio", "must be in (0, 1]");
   }
   if (r.has("settle")) {
     const JsonReader s = r.object("settle");

@@ -66,8 +66,11 @@ struct MixtureConfig {
   ProcedureConfig procedure;
   VolumetricsConfig volumetrics;
   FidelityConfig fidelity;
-  double time_step = 0.0;               ///< s; 0 = auto
-  double time_step_safety = 0.5;        ///< fraction of the critical step that "auto" uses (see README)
+  double time_step = 0.0;         ///< s; 0 = auto
+  double time_step_safety = 0.5;  ///< fraction of the critical step that "auto" uses (see README)
+  /// A member-sphere overlap beyond this fraction of the smaller radius stops the run. A check, not a
+  /// part of the dynamics, so it is left out of the fingerprints: a stopped run may resume with another.
+  double max_overlap_ratio = 0.5;
   double settle_kinetic_energy = 1e-6;  ///< J per stone: settling stops below this mean kinetic energy
   double settle_max_s = 1.0;
   bool vtu = true;

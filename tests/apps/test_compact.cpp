@@ -42,6 +42,7 @@ TEST(Compact, BadMixturesExitTwoAndNameTheField) {
       {"unknown key", "/stone/densty", [](json& m) { m["stone"]["densty"] = 2650; }},
       {"empty library", "/shapes", [](json& m) { m["shapes"] = "empty_library"; }},
       {"safety above one", "/time_step_safety", [](json& m) { m["time_step_safety"] = 1.5; }},
+      {"overlap limit above one", "/max_overlap_ratio", [](json& m) { m["max_overlap_ratio"] = 1.5; }},
   };
   clumpkit::test::expectMixturesRefused("compact_bad", smallMixture(), cases);
 }
@@ -118,6 +119,22 @@ TEST(Compact, GyratoryRunIsConsistent) {
     EXPECT_GT(s[3] + 0.1 * s[4], s[4]);
     EXPECT_LT(s[3] + s[4], rows.back()[2] * 1.02);
   }
+  // The largest overlap seen over the run is at least the largest between stones in the final state
+  // (overlap over the smaller radius, from spheres_final.csv), and within the stop limit.
+  double final_ratio = 0.0;
+  for (size_t a = 0; a < spheres.size(); ++a)
+    for (size_t b = a + 1; b < spheres.size(); ++b) {
+      if (spheres[a][0] == spheres[b][0]) continue;  // one stone
+      const double gap = std::hypot(spheres[a][1] - spheres[b][1], spheres[a][2] - spheres[b][2],
+                                    spheres[a][3] - spheres[b][3]) -
+                         spheres[a][4] - spheres[b][4];
+      final_ratio = std::max(final_ratio, -gap / std::min(spheres[a][4], spheres[b][4]));
+    }
+  EXPECT_GT(final_ratio, 0.0);  // stones touch
+  EXPECT_EQ(summary["max_overlap_ratio"].get<double>(), 0.5);
+  const double largest = summary["largest_overlap_ratio"].get<double>();
+  EXPECT_GE(largest, final_ratio * (1.0 - 1e-9));
+  EXPECT_LT(largest, 0.5);
 }
 
 // --resume continues a gyratory compaction from the checkpoint written after every gyration: 3 gyrations,
@@ -143,9 +160,25 @@ TEST(Compact, ResumedGyrationsContinueBitForBit) {
   ASSERT_EQ(readCsv(dir / "split" / "out" / "compaction.csv", &header).size(), 4u);
   const std::string checkpoint = out + "/checkpoint.bin";
   ASSERT_TRUE(std::filesystem::exists(checkpoint));
-  // The same mixture with a number written as an integer (smallMixture() has 2e6): still the same.
+  // An overlap limit the gyrations exceed stops the run at its first step, leaving the checkpoint and the
+  // results of the first run as they were.
+  json strict = six;
+  strict["max_overlap_ratio"] = 1e-6;
+  const std::string csv_before = clumpkit::test::readFile(dir / "split" / "out" / "compaction.csv");
+  const std::string checkpoint_before = clumpkit::test::readFile(checkpoint);
+  const auto stopped = runClumpkit("compact " + writeMixture(dir / "split", strict) + " -o " + out +
+                                   " --resume " + checkpoint);
+  EXPECT_EQ(stopped.exit_code, 1) << stopped.output;
+  EXPECT_NE(stopped.output.find("gyratory: the simulation became unstable at step"), std::string::npos)
+      << stopped.output;
+  EXPECT_NE(stopped.output.find("beyond max_overlap_ratio 1e-06"), std::string::npos) << stopped.output;
+  EXPECT_EQ(clumpkit::test::readFile(dir / "split" / "out" / "compaction.csv"), csv_before);
+  EXPECT_EQ(clumpkit::test::readFile(checkpoint), checkpoint_before);
+  // The same mixture with a number written as an integer (smallMixture() has 2e6), and a larger overlap
+  // limit (a check, not part of the dynamics): still the same mixture, and the same run.
   json six_again = six;
   six_again["stone"]["normal_stiffness"] = 2000000;
+  six_again["max_overlap_ratio"] = 1.0;
   const auto resumed = runClumpkit("compact " + writeMixture(dir / "split", six_again) + " -o " + out +
                                    " --threads 2 --resume " + checkpoint);
   ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
@@ -158,6 +191,9 @@ TEST(Compact, ResumedGyrationsContinueBitForBit) {
   const json whole_summary = json::parse(clumpkit::test::readFile(dir / "whole" / "out" / "summary.json"));
   ASSERT_TRUE(summary.contains("inertial_number") && whole_summary.contains("inertial_number"));
   EXPECT_EQ(summary["inertial_number"], whole_summary["inertial_number"]);
+  // The checkpoint carries the largest overlap seen before it.
+  EXPECT_EQ(summary["largest_overlap_ratio"], whole_summary["largest_overlap_ratio"]);
+  EXPECT_EQ(summary["max_overlap_ratio"].get<double>(), 1.0);
 
   // Another stiffness: the checkpoint belongs to another mixture.
   json stiffer = six;

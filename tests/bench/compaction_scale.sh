@@ -3,7 +3,7 @@
 # Issue 5 scale targets, measured through `clumpkit compact`:
 #   * wall time against clump count (default 250 500 1000 2000) for a 100 mm mould of the stones >= 4.75 mm
 #     of superpave-12.5, GYRATIONS gyrations each (default 5): it must grow linearly;
-#   * from the cost per time step, the estimate for 100 gyrations (period 0.02 s, the default) of the
+#   * from the cost per time step, the estimate for 100 gyrations (period 0.01 s, the default) of the
 #     ~1,000-clump 100 mm specimen (target < 10 min on 2 cores) and, with BIG=1, a short run of a 150 mm
 #     mould of the stones >= 2.36 mm (BIG_COUNT clumps, default 2000: the smallest stones set the time step
 #     as in the full specimen) extrapolated linearly to the 15,000-clump specimen (target < 2 h).
@@ -11,14 +11,14 @@
 # gyration and GYRATIONS gyrations); library conversion and settling are reported apart. Wall time depends
 # on the load of the machine (noted per run); processor time (all threads) is given too.
 # Knobs that shorten a measurement without changing the cost of a step: PERIOD (s per gyration, default
-# 0.02), SETTLE_S (longest settling, default 0.5), TIME_STEP (s, default "auto"). The estimates always use
+# 0.01, the mixture default), SETTLE_S (longest settling, default 0.5), TIME_STEP (s, default "auto"). The estimates always use
 # the default period and both the run's step and the "auto" one (summary time_step_safety, 0.5 by default,
 # x stable_time_step_s; or AUTO_STEP=s for a clumpkit that does not report them).
 # Shapes are converted once (first run) and the cache is copied to the later runs; CACHE=DIR seeds it.
 #
 #   tests/bench/compaction_scale.sh                          uses build/bin/clumpkit, data/stones, 2 threads
 #   BUILD_DIR=build-h4 SHAPES=spheres tests/bench/compaction_scale.sh
-#   COUNTS="250 500" GYRATIONS=2 PERIOD=0.01 TIME_STEP=2e-6 THREADS=1 BIG=1 OUT=/tmp/scale ...
+#   COUNTS="250 500" GYRATIONS=2 PERIOD=0.005 TIME_STEP=2e-6 THREADS=1 BIG=1 OUT=/tmp/scale ...
 # Prints a Markdown table to stdout and writes OUT/compaction_scale.csv.
 set -euo pipefail
 
@@ -28,8 +28,8 @@ build=${BUILD_DIR:-$repo/build}
 clumpkit=${CLUMPKIT:-$build/bin/clumpkit}
 counts=${COUNTS:-250 500 1000 2000}
 gyrations=${GYRATIONS:-5}
-period=${PERIOD:-0.02}
 default_period=0.01  # the mixture default of procedure.period_s, used by the 100-gyration estimates
+period=${PERIOD:-$default_period}
 settle_s=${SETTLE_S:-0.5}
 time_step=${TIME_STEP:-auto}
 threads=${THREADS:-2}
