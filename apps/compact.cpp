@@ -22,7 +22,8 @@ void setupCompact(CLI::App& sub) {
       "it\n"
       "(Superpave gyratory or static). Writes compaction.csv, summary.json, air_void_profile.csv,\n"
       "spheres_final.csv, height.svg, air_voids.svg and VTU/PVD frames into OUTDIR.\n"
-      "Exit codes: 0 done, 2 bad mixture file, 1 the simulation failed.");
+      "Exit codes: 0 done, 2 bad mixture file, 3 the simulation stopped (non-finite values, or an overlap\n"
+      "beyond max_overlap_ratio), 1 any other failure.");
   sub.add_option("mixture", args->mixture, "Mixture JSON (keys: README.md, \"Mixture file\")")->required();
   sub.add_option("-o,--output", args->output, "Output folder")->capture_default_str();
   sub.add_option("--threads", args->threads, "Threads for the dynamics")

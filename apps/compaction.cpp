@@ -477,7 +477,8 @@ struct StabilityCheck {
           << "time step too large for the stiffness; a run stopped by a slowly growing overlap may go on "
           << "from its checkpoint.bin or settled.bin with a larger max_overlap_ratio (at most 1)";
     }
-    throw std::runtime_error(msg.str());
+    // Exit code 3, as `clumpkit run` stops a simulation; settled.bin and checkpoint.bin stay as written.
+    throw ExitCode{3, "compact stopped: " + msg.str()};
   }
 };
 

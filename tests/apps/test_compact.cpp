@@ -160,16 +160,17 @@ TEST(Compact, ResumedGyrationsContinueBitForBit) {
   ASSERT_EQ(readCsv(dir / "split" / "out" / "compaction.csv", &header).size(), 4u);
   const std::string checkpoint = out + "/checkpoint.bin";
   ASSERT_TRUE(std::filesystem::exists(checkpoint));
-  // An overlap limit the gyrations exceed stops the run at its first step, leaving the checkpoint and the
-  // results of the first run as they were.
+  // An overlap limit the gyrations exceed stops the run at its first step with exit code 3, leaving the
+  // checkpoint and the results of the first run as they were.
   json strict = six;
   strict["max_overlap_ratio"] = 1e-6;
   const std::string csv_before = clumpkit::test::readFile(dir / "split" / "out" / "compaction.csv");
   const std::string checkpoint_before = clumpkit::test::readFile(checkpoint);
   const auto stopped = runClumpkit("compact " + writeMixture(dir / "split", strict) + " -o " + out +
                                    " --resume " + checkpoint);
-  EXPECT_EQ(stopped.exit_code, 1) << stopped.output;
-  EXPECT_NE(stopped.output.find("gyratory: the simulation became unstable at step"), std::string::npos)
+  EXPECT_EQ(stopped.exit_code, 3) << stopped.output;  // as `clumpkit run` stops a simulation
+  EXPECT_NE(stopped.output.find("compact stopped: gyratory: the simulation became unstable at step"),
+            std::string::npos)
       << stopped.output;
   EXPECT_NE(stopped.output.find("beyond max_overlap_ratio 1e-06"), std::string::npos) << stopped.output;
   EXPECT_EQ(clumpkit::test::readFile(dir / "split" / "out" / "compaction.csv"), csv_before);
