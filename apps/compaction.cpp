@@ -459,11 +459,11 @@ nlohmann::json coreJson(const Core& core, double fraction) {
 /// of the smaller radius, and keeps the largest overlap ratio seen: how soft the contacts are for the
 /// pressure (summary.json, and the checkpoints, so that a resumed run reports what a whole one does).
 struct StabilityCheck {
-  double limit = 0.5;
+  double limit = 0.5;  ///< WorldDef::max_overlap_ratio, for the message
   double largest = 0.0;
   void operator()(const dem::StepStats& stats, const char* stage) {
     largest = std::max(largest, stats.max_overlap_ratio);
-    if (!stats.non_finite && !(stats.max_overlap_ratio > limit)) return;
+    if (!stats.non_finite && !stats.excessive_overlap) return;
     std::ostringstream msg;
     msg << stage << ": the simulation became unstable at step " << stats.step << " (clump "
         << stats.bad_clump;
@@ -759,6 +759,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   wd.gravity = Vec3(0, 0, -9.81);
   wd.time_step = config.time_step;
   wd.time_step_safety = config.time_step_safety;
+  wd.max_overlap_ratio = config.max_overlap_ratio;  // libdem flags a step beyond it (excessive_overlap)
   // The skin is libdem's automatic one: a poured column falls fast and a precessing mould sweeps the whole
   // specimen, so it settles near its ceiling, the smallest member radius (the skin changes the work, never
   // the trajectory).

@@ -11,9 +11,10 @@
 # gyration and GYRATIONS gyrations); library conversion and settling are reported apart. Wall time depends
 # on the load of the machine (noted per run); processor time (all threads) is given too.
 # Knobs that shorten a measurement without changing the cost of a step: PERIOD (s per gyration, default
-# 0.01, the mixture default), SETTLE_S (longest settling, default 0.5), TIME_STEP (s, default "auto"). The estimates always use
-# the default period and both the run's step and the "auto" one (summary time_step_safety, 0.5 by default,
-# x stable_time_step_s; or AUTO_STEP=s for a clumpkit that does not report them).
+# 0.01, the mixture default), SETTLE_S (longest settling, default 0.5), TIME_STEP (s, default "auto").
+# The estimates always use the default period and both the run's step and the "auto" one (summary
+# time_step_safety, 0.5 by default, x stable_time_step_s; or AUTO_STEP=s for a clumpkit that does not report
+# them).
 # Shapes are converted once (first run) and the cache is copied to the later runs; CACHE=DIR seeds it.
 #
 #   tests/bench/compaction_scale.sh                          uses build/bin/clumpkit, data/stones, 2 threads
