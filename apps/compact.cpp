@@ -43,8 +43,10 @@ void setupCompact(CLI::App& sub) {
     const auto rows = runCompaction(config, options);
     std::printf("compact: %zu rows; final height %.2f mm, air voids %.2f %%\n", rows.size(),
                 rows.back().height_mm, 100.0 * rows.back().air_voids);
-    std::printf("compact: results in %s (compaction.csv, summary.json, height.svg, air_voids.svg, frames/)\n",
-                args->output.c_str());
+    std::printf(
+        "compact: results in %s (compaction.csv, summary.json, air_void_profile.csv, spheres_final.csv, "
+        "height.svg, air_voids.svg%s)\n",
+        args->output.c_str(), config.vtu ? ", frames/" : "");
   });
 }
 

@@ -262,7 +262,8 @@ class PlacementGrid {
 std::vector<Vec3> placeStones(const std::vector<Stone>& stones,
                               const std::vector<std::vector<dem::SphereDef>>& members,
                               const std::vector<Eigen::Quaterniond>& orientations, double mould_radius,
-                              double bond_gap, std::mt19937_64& rng, double* column_top) {
+                              double bond_gap, const std::string& mould_field, std::mt19937_64& rng,
+                              double* column_top) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<size_t> order(stones.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
@@ -292,7 +293,10 @@ std::vector<Vec3> placeStones(const std::vector<Stone>& stones,
     const Eigen::Matrix3d rot = orientations[id].toRotationMatrix();
     // The bounding sphere keeps the stone inside the mould and above the bottom platen.
     const double reach = mould_radius - s.bound_m * kClearance - film;
-    if (reach <= 0.0) throw InputError("a stone's bounding sphere does not fit the mould");
+    if (reach <= 0.0)
+      throw InputError(mould_field +
+                       ": mould too small for a stone with its mastic film (its bounding sphere, grown by "
+                       "half of mastic.gap_mm, does not fit)");
     bool placed = false;
     for (int attempt = 0; !placed; ++attempt) {
       const double layer = 4.0 * max_bound;
@@ -730,7 +734,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   std::vector<Stone> stones;
   double stone_volume_m3 = 0.0, actual_mass_g = 0.0;
   double smallest_radius = std::numeric_limits<double>::infinity();  // of all member spheres, m
-  std::vector<int> class_count(classes.size(), 0);
+  std::vector<int> class_count(classes.size(), 0), class_spheres(classes.size(), 0);
   std::vector<double> class_mass(classes.size(), 0.0);
   for (const auto& spec : specs) {
     const TemplateShape& t = library[static_cast<size_t>(spec.size_class)][static_cast<size_t>(spec.shape)];
@@ -746,6 +750,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     stone_volume_m3 += s.volume_m3;
     actual_mass_g += s.volume_m3 * density * 1e3;
     class_count[static_cast<size_t>(s.size_class)]++;
+    class_spheres[static_cast<size_t>(s.size_class)] += static_cast<int>(t.spheres.size());
     class_mass[static_cast<size_t>(s.size_class)] += s.volume_m3 * density * 1e3;
     stones.push_back(s);
   }
@@ -784,9 +789,10 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     for (const auto& sp : t.spheres)
       members[i].push_back({(sp.center - t.mass.centroid) * s.scale, sp.radius * s.scale});
   }
-  const std::vector<Vec3> positions = placeStones(
-      stones, members, orientations, mould_radius,
-      config.mastic.def.model == dem::MasticModel::None ? 0.0 : config.mastic.def.gap, rng, &column_top);
+  const std::vector<Vec3> positions =
+      placeStones(stones, members, orientations, mould_radius,
+                  config.mastic.def.model == dem::MasticModel::None ? 0.0 : config.mastic.def.gap,
+                  config.file + ": /mould/diameter_mm", rng, &column_top);
   // Clumps (and so their member spheres) are numbered bottom to top, the order of spheres_final.csv.
   // In memory libdem keeps them along a space-filling curve of its own (World::sortClumps).
   std::vector<size_t> bottom_up(stones.size());
@@ -877,6 +883,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   check.limit = config.max_overlap_ratio;
   if (settled) check.largest = resumed.largest_overlap_ratio;
   std::int64_t settled_at = settled ? resumed.settled_at : settle_steps;
+  // A settled specimen records only the step it settled at: one at the cap reached it by time.
+  bool came_to_rest = settled && resumed.settled_at < settle_steps;
   // The column falls to a fraction of its poured height, and the clumps' order in memory (sorted at the
   // first step) spreads out with it: sort again each time the top has fallen by a third. The checks fall
   // on fixed steps, so the run stays the same on any thread count.
@@ -895,11 +903,24 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
       settle.update(step, extra);
       if (world.time() > 0.05 && ke < config.settle_kinetic_energy) {
         settled_at = step;
+        came_to_rest = true;
         break;
       }
     }
   }
   if (!settled) settle.finish();
+  std::string settle_warning;
+  if (!came_to_rest) {
+    char text[256];
+    std::snprintf(
+        text, sizeof text,
+        "settling stopped at settle.max_s (%.3g s) before the mean kinetic energy per stone fell "
+        "below settle.kinetic_energy_per_stone (%.3g J): the specimen was loaded while still moving; "
+        "raise settle.max_s",
+        config.settle_max_s, config.settle_kinetic_energy);
+    settle_warning = text;
+    if (!settled) std::fprintf(stderr, "compact: warning: %s\n", text);
+  }
   if (writer && !settled) writer->write(world);
   // The core excludes two of the largest stone sizes (diameters, for spheres) next to every boundary.
   double largest_size_m = 0.0;
@@ -1132,7 +1153,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
                          ? static_cast<double>(inside[static_cast<size_t>(k)]) / total[static_cast<size_t>(k)]
                          : 0.0;
     profile << csvNumber(k * h / slices / kMm) << ',' << csvNumber((k + 1) * h / slices / kMm) << ','
-            << csvNumber(f) << ',' << csvNumber(std::max(0.0, 1.0 - f * (1.0 + mastic_per_stone))) << '\n';
+            << csvNumber(f) << ',' << csvNumber(1.0 - f * (1.0 + mastic_per_stone)) << '\n';
   }
   clump::writeFileAtomically((out / "air_void_profile.csv").string(), profile.str());
 
@@ -1155,6 +1176,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const CompactionRow& last = rows.back();
   summary["final_height_mm"] = last.height_mm;
   summary["warnings"] = nlohmann::json::array();
+  if (!settle_warning.empty()) summary["warnings"].push_back(settle_warning);
   if (last.air_voids < 0.0) {
     // The fines are counted in the volumetrics but take no room in the model, so a coarse skeleton whose
     // voids cannot hold them reports negative air voids: the real specimen would be taller.
@@ -1174,6 +1196,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     summary["core"] = coreJson(core, fraction);
     summary["core"]["wall_band_mm"] = core_band / kMm;
     summary["settled"] = {{"top_mm", settled_top / kMm},
+                          {"came_to_rest", came_to_rest},
                           {"core", coreJson(settled_core, settled_core_fraction)}};
   }
   auto gmm_at = [&](int n) -> nlohmann::json {
@@ -1199,6 +1222,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     per_class.push_back({{"lower_mm", classes[c].lower_mm},
                          {"upper_mm", classes[c].upper_mm},
                          {"stones", class_count[c]},
+                         {"spheres", class_spheres[c]},
                          {"mass_g", class_mass[c]},
                          {"target_mass_g", classes[c].mass_fraction * stone_mass_g},
                          {"target_iou", classTargetIou(config, classes[c].upper_mm)}});

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <set>
 #include <string>
 #include <vector>
@@ -44,6 +45,13 @@ class JsonReader {
     const double v = number(key, fallback);
     if (!(v > 0.0)) fail(key, "must be a positive number");
     return v;
+  }
+  /// A whole number >= `least`: counts (gyrations, load steps, spheres) that a fraction would truncate.
+  int wholeNumber(const std::string& key, int fallback, int least = 1) const {
+    const double v = number(key, fallback);
+    if (!(v >= least && v <= 1e9 && v == std::floor(v)))
+      fail(key, "must be a whole number >= " + std::to_string(least));
+    return static_cast<int>(v);
   }
   std::string string(const std::string& key) const {
     JsonReader c = child(key);

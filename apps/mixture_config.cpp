@@ -124,19 +124,20 @@ ProcedureConfig parseProcedure(const JsonReader& r) {
   }
   p.pressure_kpa = r.positive("pressure_kpa", p.pressure_kpa);
   if (p.type == ProcedureType::Gyratory) {
-    const double g = r.number("gyrations", p.gyrations);
-    if (!(g >= 1.0 && g == static_cast<int>(g))) r.fail("gyrations", "must be a whole number >= 1");
-    p.gyrations = static_cast<int>(g);
+    p.gyrations = r.wholeNumber("gyrations", p.gyrations);
     p.angle_deg = r.positive("angle_deg", p.angle_deg);
     if (p.angle_deg > 10.0) r.fail("angle_deg", "must be at most 10 degrees");
     p.period_s = r.positive("period_s", p.period_s);
-    p.n_ini = static_cast<int>(r.positive("n_ini", p.n_ini));
-    p.n_des = static_cast<int>(r.positive("n_des", p.n_des));
-    p.n_max = static_cast<int>(r.positive("n_max", p.n_max));
+    p.n_ini = r.wholeNumber("n_ini", p.n_ini);
+    p.n_des = r.wholeNumber("n_des", p.n_des);
+    p.n_max = r.wholeNumber("n_max", p.n_max);
+    // The Superpave order; a count beyond `gyrations` is allowed and reported as null in summary.json.
+    if (p.n_des < p.n_ini) r.fail("n_des", "must be at least n_ini (" + std::to_string(p.n_ini) + ")");
+    if (p.n_max < p.n_des) r.fail("n_max", "must be at least n_des (" + std::to_string(p.n_des) + ")");
   } else {
     p.ramp_s = r.positive("ramp_s", p.ramp_s);
     p.hold_s = r.positive("hold_s", p.hold_s);
-    p.load_steps = static_cast<int>(r.positive("load_steps", p.load_steps));
+    p.load_steps = r.wholeNumber("load_steps", p.load_steps);
   }
   r.rejectUnknownKeys();
   return p;
@@ -242,7 +243,7 @@ MixtureConfig parseMixture(const std::string& json_text, const std::string& file
     c.fidelity.iou_at_cutoff = f.positive("iou_at_cutoff", c.fidelity.iou_at_cutoff);
     if (c.fidelity.iou_at_top_size >= 1.0) f.fail("iou_at_top_size", "must be below 1");
     if (c.fidelity.iou_at_cutoff >= 1.0) f.fail("iou_at_cutoff", "must be below 1");
-    c.fidelity.max_spheres = static_cast<int>(f.positive("max_spheres", c.fidelity.max_spheres));
+    c.fidelity.max_spheres = f.wholeNumber("max_spheres", c.fidelity.max_spheres);
     f.rejectUnknownKeys();
   }
   if (r.has("time_step")) {

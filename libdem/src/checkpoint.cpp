@@ -12,7 +12,10 @@ namespace clumpkit::dem {
 namespace {
 
 // Version 2 adds the storage order of the clumps (clump_order.cpp); version 1 files load in id order.
-constexpr char kMagic[8] = {'C', 'K', 'D', 'E', 'M', 'C', 'P', '2'};
+// Version 3 adds each wall's radial velocity (a servo cylinder); older files had no such wall and load with
+// 0.
+constexpr char kMagic[8] = {'C', 'K', 'D', 'E', 'M', 'C', 'P', '3'};
+constexpr char kMagicV2[8] = {'C', 'K', 'D', 'E', 'M', 'C', 'P', '2'};
 constexpr char kMagicV1[8] = {'C', 'K', 'D', 'E', 'M', 'C', 'P', '1'};
 constexpr char kEnd[8] = {'C', 'K', 'D', 'E', 'M', 'E', 'N', 'D'};
 
@@ -80,6 +83,7 @@ void World::saveCheckpoint(std::ostream& out) const {
     put(out, s.work);
     put(out, s.def.radius);
     put(out, s.def.servo_target_force);
+    put(out, s.radial_velocity);
     put<std::int64_t>(out, m.wall_contacts[w]);
     put(out, m.wall_kn[w]);
   }
@@ -130,7 +134,8 @@ void World::loadCheckpoint(std::istream& in) {
   char magic[8];
   in.read(magic, sizeof(magic));
   const bool v1 = in && std::memcmp(magic, kMagicV1, sizeof(kMagicV1)) == 0;
-  if (!in || (!v1 && std::memcmp(magic, kMagic, sizeof(kMagic)) != 0))
+  const bool v2 = in && std::memcmp(magic, kMagicV2, sizeof(kMagicV2)) == 0;
+  if (!in || (!v1 && !v2 && std::memcmp(magic, kMagic, sizeof(kMagic)) != 0))
     throw Error("checkpoint: not a clumpkit dem checkpoint");
   Reader r{in};
   auto expect = [&](std::int64_t have, std::int64_t want, const char* what) {
@@ -183,6 +188,7 @@ void World::loadCheckpoint(std::istream& in) {
     s.work = r.get<double>();
     s.def.radius = r.get<double>();
     s.def.servo_target_force = r.get<double>();
+    s.radial_velocity = v1 || v2 ? 0.0 : r.get<double>();
     wall_contacts[w] = static_cast<int>(r.get<std::int64_t>());
     wall_kn[w] = r.get<double>();
   }

@@ -92,10 +92,13 @@ CLUMPKIT_PAIR_INLINE Contact resolve(const PairParams& pp, double overlap, const
     const double fmax = pp.friction * fn_pos;
     const double ft2 = ft.squaredNorm();
     if (ft2 > fmax * fmax) {
-      // Slip: the spring is cut back to carry mu F_n; the energy it releases is dissipated by friction.
+      // Slip: the spring is cut back to carry mu F_n. Friction dissipates the capped force's work over the
+      // slip, the part of the trial displacement the spring gives up. (The spring energy it gives up is
+      // larger by 0.5 kt |slip|^2: counted as dissipated, that surplus made energy seem to grow in every
+      // sliding contact, and stopped undamped beds with the energy-growth check.)
       ft *= fmax / std::sqrt(ft2);
       const Vec3 xi_slip = kt > 0.0 ? Vec3((-1.0 / kt) * ft) : Vec3::Zero();
-      tot.dissipated_friction += 0.5 * kt * (xi.squaredNorm() - xi_slip.squaredNorm());
+      tot.dissipated_friction += kt * xi_slip.dot(xi - xi_slip);
       xi = xi_slip;
     } else if constexpr (kDamping) {
       tot.dissipated_damping += ct * vt.squaredNorm() * dt;
@@ -114,7 +117,7 @@ CLUMPKIT_PAIR_INLINE Contact resolve(const PairParams& pp, double overlap, const
     const double m2 = m.squaredNorm();
     if (m2 > mmax * mmax) {
       const Vec3 capped = m * (mmax / std::sqrt(m2));
-      if (kr > 0.0) tot.dissipated_friction += 0.5 * (m2 - capped.squaredNorm()) / kr;
+      if (kr > 0.0) tot.dissipated_friction += capped.dot(m - capped) / kr;  // as for the slip above
       m = capped;
     }
     *roll = m;

@@ -495,8 +495,6 @@ WallDef readWall(const Reader& r, const json& value, const std::string& pointer,
       wall.angular_velocity = r.vec3(r.require(*motion, mp, "angular_velocity"), mfield("angular_velocity"));
     } else if (kind == "servo") {
       r.allowOnly(*motion, mp, {"type", "target_force", "target_pressure", "area", "gain", "max_speed"});
-      if (wall.type == WallType::Cylinder)
-        r.fail(mfield("type"), "servo control is for plane and disk walls");
       wall.motion = WallMotion::Servo;
       const json* force = r.find(*motion, "target_force");
       const json* pressure = r.find(*motion, "target_pressure");
@@ -512,7 +510,9 @@ WallDef readWall(const Reader& r, const json& value, const std::string& pointer,
         else if (wall.type == WallType::Disk)
           area = kPi * wall.radius * wall.radius;
         else
-          r.fail(mfield("area"), "missing: a plane wall needs the \"area\" (m^2) the pressure acts on");
+          r.fail(mfield("area"), std::string("missing: a ") +
+                                     (wall.type == WallType::Plane ? "plane" : "cylinder") +
+                                     " wall needs the \"area\" (m^2) the pressure acts on");
         wall.servo_target_force = r.nonNegative(*pressure, mfield("target_pressure")) * area;
       }
       if (const json* g = r.find(*motion, "gain")) {
@@ -562,6 +562,8 @@ Scene parseScene(const std::string& json_text, const std::string& file, const st
   Scene scene;
   scene.file = file;
   if (const json* d = r.find(doc, "description")) r.string(*d, "/description");
+  // A scene without "gravity" has none, as in PFC, Yade and LIGGGHTS (WorldDef's own default is Earth's).
+  scene.world.gravity = Vec3::Zero();
   if (const json* g = r.find(doc, "gravity")) scene.world.gravity = r.vec3(*g, "/gravity");
 
   scene.world.time_step = r.positiveOrAuto(r.require(doc, "", "time_step"), "/time_step", "s");

@@ -45,7 +45,14 @@ inline void wallGap(const WallState& w, const Vec3& x, double& gap, Vec3& u) {
 
 /// Velocity of the wall surface at point x.
 inline Vec3 wallVelocity(const WallState& w, const Vec3& x) {
-  return w.velocity + w.angular_velocity.cross(x - w.point);
+  Vec3 v = w.velocity + w.angular_velocity.cross(x - w.point);
+  if (w.radial_velocity != 0.0) {  // a servo cylinder's surface moves along the radius through x
+    const Vec3 d = x - w.point;
+    const Vec3 radial = d - d.dot(w.normal) * w.normal;
+    const double rho = radial.norm();
+    if (rho > 0.0) v += (w.radial_velocity / rho) * radial;
+  }
+  return v;
 }
 
 }  // namespace clumpkit::dem

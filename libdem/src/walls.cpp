@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Wall motion: fixed, prescribed velocity, prescribed rotation about the wall point, and PFC-style servo
-// control (v = G (F_target - F), G = alpha / (k_n N_c dt), speed capped).
+// control (v = G (F_target - F), G = alpha / (k_n N_c dt), speed capped): a plane or disk moves along its
+// normal, a cylinder changes its radius (PFC's radial servo of a triaxial cell).
 #include <algorithm>
 #include <cmath>
 
@@ -15,8 +16,13 @@ void World::Impl::moveWalls() {
       case WallMotion::Fixed:
         break;
       case WallMotion::Velocity:
-      case WallMotion::Servo:
         w.point += dt * w.velocity;
+        break;
+      case WallMotion::Servo:
+        if (w.def.type == WallType::Cylinder)  // an empty cylinder closes onto its axis, no further
+          w.def.radius = std::max(w.def.radius + dt * w.radial_velocity, 0.0);
+        else
+          w.point += dt * w.velocity;
         break;
       case WallMotion::Rotation: {
         const double rate = w.angular_velocity.norm();
@@ -43,7 +49,11 @@ void World::Impl::updateServos() {
       speed = gain * (w.def.servo_target_force - pushed);
     }
     speed = std::clamp(speed, -w.def.servo_max_speed, w.def.servo_max_speed);
-    w.velocity = speed * w.normal;
+    // A positive speed closes on the particles: along the normal for a plane or disk, inward for a cylinder.
+    if (w.def.type == WallType::Cylinder)
+      w.radial_velocity = -speed;
+    else
+      w.velocity = speed * w.normal;
   }
 }
 

@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <sstream>
 #include <vector>
@@ -38,7 +39,22 @@ TEST(Compact, BadMixturesExitTwoAndNameTheField) {
        [](json& m) {
          m["gradation"]["passing_percent"] = {100, 140, 0};
        }},
+      {"percent below 0", "/gradation/passing_percent/2",
+       [](json& m) {
+         m["gradation"]["passing_percent"] = {100, 50, -5};
+       }},
       {"mould too small", "/mould/diameter_mm", [](json& m) { m["mould"]["diameter_mm"] = 12; }},
+      {"fractional count", "/procedure/n_ini", [](json& m) { m["procedure"]["n_ini"] = 2.5; }},
+      {"n_des below n_ini", "/procedure/n_des", [](json& m) { m["procedure"]["n_des"] = 1; }},
+      {"n_max below n_des", "/procedure/n_max", [](json& m) { m["procedure"]["n_max"] = 5; }},
+      {"fractional load steps", "/procedure/load_steps",
+       [](json& m) {
+         m["procedure"] = {{"type", "static"}, {"load_steps", 0.5}};
+       }},
+      {"fractional sphere cap", "/fidelity/max_spheres",
+       [](json& m) {
+         m["fidelity"] = {{"max_spheres", 7.5}};
+       }},
       {"unknown key", "/stone/densty", [](json& m) { m["stone"]["densty"] = 2650; }},
       {"empty library", "/shapes", [](json& m) { m["shapes"] = "empty_library"; }},
       {"safety above one", "/time_step_safety", [](json& m) { m["time_step_safety"] = 1.5; }},
@@ -135,6 +151,91 @@ TEST(Compact, GyratoryRunIsConsistent) {
   const double largest = summary["largest_overlap_ratio"].get<double>();
   EXPECT_GE(largest, final_ratio * (1.0 - 1e-9));
   EXPECT_LT(largest, 0.5);
+
+  // The summary's %Gmm at N_ini / N_des / N_max (2, 6, 6 here) are those rows of compaction.csv, and its
+  // totals agree with the input and with the per-class figures.
+  EXPECT_EQ(summary["gmm_percent"]["n_ini"].get<double>(), rows[2][4]);
+  EXPECT_EQ(summary["gmm_percent"]["n_des"].get<double>(), rows[6][4]);
+  EXPECT_EQ(summary["gmm_percent"]["n_max"].get<double>(), rows[6][4]);
+  EXPECT_NEAR(summary["stone_mass_g"].get<double>() / mass_g, 1.0, 0.01);
+  EXPECT_NEAR(summary["stone_volume_mm3"].get<double>(), summary["stone_mass_g"].get<double>() / 2.65e-3,
+              1e-6);
+  EXPECT_EQ(summary["mould_diameter_mm"].get<double>(), diameter_mm);
+  int class_stones = 0, class_spheres = 0;
+  for (const auto& c : summary["size_classes"]) {
+    class_stones += c["stones"].get<int>();
+    class_spheres += c["spheres"].get<int>();
+  }
+  EXPECT_EQ(class_stones, summary["stones"].get<int>());
+  EXPECT_EQ(class_spheres, summary["spheres"].get<int>());
+  EXPECT_GT(summary["wall_time_s"].get<double>(), 0.0);
+  EXPECT_TRUE(summary["settled"]["came_to_rest"].get<bool>()) << summary["settled"].dump();
+  EXPECT_TRUE(summary["warnings"].empty()) << summary["warnings"].dump();
+
+  // The air-void profile: 20 slices from the bottom platen to the top one, whose stone fractions average
+  // to the specimen's solid fraction (a sampled estimate of the same volume), with the same air voids rule.
+  std::string profile_header;
+  const auto profile = readCsv(dir / "out" / "air_void_profile.csv", &profile_header);
+  EXPECT_EQ(profile_header, "z_bottom_mm,z_top_mm,stone_fraction,air_voids");
+  ASSERT_EQ(profile.size(), 20u);
+  EXPECT_EQ(profile.front()[0], 0.0);
+  EXPECT_NEAR(profile.back()[1], rows.back()[2], 1e-9);
+  double mean_fraction = 0.0;
+  for (size_t k = 0; k < profile.size(); ++k) {
+    if (k > 0) {
+      EXPECT_NEAR(profile[k][0], profile[k - 1][1], 1e-9);
+    }
+    EXPECT_GE(profile[k][2], 0.0);
+    EXPECT_LE(profile[k][2], 1.0);
+    EXPECT_NEAR(profile[k][3], 1.0 - profile[k][2] * (stone + mastic) / stone, 1e-9);
+    mean_fraction += profile[k][2] / 20.0;
+  }
+  EXPECT_NEAR(mean_fraction / rows.back()[3], 1.0, 0.03);
+
+  // The plots put the gyrations on a log axis: tick 2 sits log10(2) of the way from tick 1 to tick 10.
+  for (const char* plot : {"height.svg", "air_voids.svg"}) {
+    const std::string svg = clumpkit::test::readFile(dir / "out" / plot);
+    std::map<std::string, double> tick_x;
+    const std::regex tick(
+        R"re(<text x="([0-9.]+)" y="[0-9.]+" text-anchor="middle" font-size="12">(\d+)</text>)re");
+    for (auto it = std::sregex_iterator(svg.begin(), svg.end(), tick); it != std::sregex_iterator(); ++it)
+      tick_x[(*it)[2].str()] = std::stod((*it)[1].str());
+    ASSERT_TRUE(tick_x.count("1") && tick_x.count("2") && tick_x.count("10")) << plot;
+    EXPECT_NEAR((tick_x["2"] - tick_x["1"]) / (tick_x["10"] - tick_x["1"]), std::log10(2.0), 0.01) << plot;
+  }
+}
+
+// Settling that reaches settle.max_s before the stones come to rest goes on to the load, as asked, but
+// says so on stderr and in summary.json.
+TEST(Compact, SettlingCutShortBySettleMaxSWarns) {
+  const auto dir = scratchDir("compact_settle_cap");
+  json mixture = smallMixture();
+  mixture["procedure"] = {{"type", "settle"}};
+  mixture["settle"]["max_s"] = 0.02;  // the stones are still falling
+  const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  EXPECT_NE(result.output.find("warning: settling stopped at settle.max_s (0.02 s)"), std::string::npos)
+      << result.output;
+  const json summary = json::parse(clumpkit::test::readFile(dir / "out" / "summary.json"));
+  EXPECT_FALSE(summary["settled"]["came_to_rest"].get<bool>());
+  ASSERT_EQ(summary["warnings"].size(), 1u) << summary.dump();
+  EXPECT_NE(summary["warnings"][0].get<std::string>().find("raise settle.max_s"), std::string::npos);
+  EXPECT_NEAR(summary["settled_after_s"].get<double>(), 0.02, summary["time_step_s"].get<double>());
+}
+
+// A height target sets the stone mass that fills that height of the mould at a stone solid fraction of
+// 0.60 (a compacted coarse skeleton): pi / 4 30^2 mm^2 x 20 mm x 0.60 x 2.65 g/cm^3 = 22.48 g.
+TEST(Compact, HeightTargetSetsTheStoneMass) {
+  const auto dir = scratchDir("compact_height");
+  json mixture = smallMixture();
+  mixture["procedure"] = {{"type", "settle"}};
+  mixture["specimen"] = {{"height_mm", 20}};
+  const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  const json summary = json::parse(clumpkit::test::readFile(dir / "out" / "summary.json"));
+  const double expected_g = M_PI / 4.0 * 30.0 * 30.0 * 20.0 * 0.60 * 2.65e-3;
+  EXPECT_NEAR(expected_g, 22.48, 0.01);
+  EXPECT_NEAR(summary["stone_mass_g"].get<double>() / expected_g, 1.0, 0.01);
 }
 
 // --resume continues a gyratory compaction from the checkpoint written after every gyration: 3 gyrations,

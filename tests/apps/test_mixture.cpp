@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // Gradations and stone sampling: presets, validation messages, and class masses against the gradation.
 #include "commands.hpp"
+#include "compaction.hpp"
 #include "mixture.hpp"
+#include "mixture_config.hpp"
 
 #include <gtest/gtest.h>
 
@@ -78,4 +80,35 @@ TEST(StoneSampling, ClassMassesMatchTheGradationWithinOnePercent) {
   ASSERT_EQ(again.size(), stones.size());
   for (size_t i = 0; i < stones.size(); ++i) EXPECT_EQ(again[i].size_mm, stones[i].size_mm);
   EXPECT_THROW(sampleStones(classes, {}, total, 2650.0, 7), InputError);
+}
+
+// The specimen volumes against a hand calculation: 1,000 g of stones (377,358.5 mm^3 at 2.65 g/cm^3) with
+// 30 % of the aggregate passing the 2.36 mm cut-off (428.57 g of fines) and 5 % binder by mix mass
+// (75.188 g): 1,503.76 g of mix. With Gmm 2.45 the voidless volume is 1,503.76 / 2.45 cm^3; without it, the
+// stones plus the fines over Gsb 2.65 plus the binder over Gb 1.03.
+TEST(Volumetrics, MasticAndVoidlessVolumesByHand) {
+  MixtureConfig config;
+  config.gradation = Gradation{{9.5, 4.75, 2.36, 1.18}, {100.0, 60.0, 30.0, 15.0}};
+  config.cutoff_mm = 2.36;
+  const double stone_g = 1000.0, stone_mm3 = 1000.0 / 2.65 * 1000.0;
+  const double fines_g = 1000.0 * 0.3 / 0.7, binder_g = (stone_g + fines_g) * 0.05 / 0.95;
+  const double mix_g = stone_g + fines_g + binder_g;
+  EXPECT_NEAR(mix_g, 1503.7594, 1e-4);
+
+  config.volumetrics.gmm = 2.45;
+  const SpecimenVolumes with_gmm = specimenVolumes(config, stone_g, stone_mm3);
+  EXPECT_NEAR(with_gmm.mix_mass_g, mix_g, 1e-9);
+  EXPECT_NEAR(with_gmm.voidless_volume_mm3, 613779.35, 0.01);
+  EXPECT_NEAR(with_gmm.mastic_volume_mm3, 613779.35 - 377358.49, 0.01);
+
+  config.volumetrics.gmm = 0.0;
+  const SpecimenVolumes from_gravities = specimenVolumes(config, stone_g, stone_mm3);
+  EXPECT_NEAR(from_gravities.mastic_volume_mm3, 428.5714 / 2.65 * 1000.0 + 75.18797 / 1.03 * 1000.0, 0.1);
+  EXPECT_NEAR(from_gravities.voidless_volume_mm3, 377358.49 + 234723.10, 0.1);
+
+  // In a 100 mm mould 100 mm tall (785,398.2 mm^3): %Gmm = voidless / bulk, air voids the rest.
+  double gmm_percent = 0.0, air_voids = 0.0;
+  volumetricsAt(with_gmm, 100.0, 100.0, &gmm_percent, &air_voids);
+  EXPECT_NEAR(gmm_percent, 100.0 * 613779.35 / 785398.16, 1e-5);
+  EXPECT_NEAR(air_voids, 1.0 - 613779.35 / 785398.16, 1e-7);
 }

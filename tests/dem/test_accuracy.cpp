@@ -179,6 +179,17 @@ TEST(AccuracySuite, ConstantTorqueSpinUpFollowsTheExactRate) {
   EXPECT_NEAR(acc::spinUpRate(0.5, 0.3, 3.0, 2.0), 0.7, 1e-15);
 }
 
+// The 1e6-step intermediate-axis top (5,000 s at 0.005 s): |L| is kept to round-off, and the energy error
+// stays bounded, no larger over the whole run than over its first tenth (a drift would grow tenfold).
+TEST(AccuracySuite, MillionStepTopKeepsEnergyAndAngularMomentum) {
+  const acc::AccuracyRow whole = acc::runScenario("top_long", 0.005);
+  EXPECT_EQ(whole.steps, 1000000);
+  const acc::AccuracyRow tenth = acc::runScenario("top_long", 0.005, 500.0);
+  EXPECT_LT(whole.angular_momentum_error, 1e-9);
+  EXPECT_LT(whole.energy_error, 1e-4);
+  EXPECT_LT(whole.energy_error, 1.5 * tenth.energy_error);
+}
+
 TEST(AccuracySuite, UnknownScenarioIsAnError) {
   EXPECT_THROW(acc::runScenario("top_banana", 0.01), clumpkit::dem::Error);
 }

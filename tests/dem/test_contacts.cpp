@@ -209,6 +209,19 @@ TEST_P(RestitutionSweep, HertzSphereWall) {
   EXPECT_NEAR(rig.world.velocity(0).z(), e, 0.05 * e + 2e-3);
 }
 
+TEST_P(RestitutionSweep, HertzSphereSphere) {
+  const double e = GetParam();
+  Rig rig(material(e, 0.0, dem::ContactLaw::Hertz), Vec3::Zero(), 2e-6);
+  rig.add(Vec3::Zero(), Vec3(0.5, 0, 0));
+  rig.add(Vec3(2 * kR + 1e-4, 0, 0), Vec3(-0.5, 0, 0));
+  rig.runImpact();
+  EXPECT_NEAR(rig.world.velocity(1).x() - rig.world.velocity(0).x(), e, 0.05 * e + 2e-3);
+  EXPECT_NEAR(rig.world.velocity(0).x() + rig.world.velocity(1).x(), 0.0, 1e-14);
+  const auto en = rig.world.energy();
+  const double lost = 0.25 * rig.world.mass(0) - en.kinetic_translational;
+  EXPECT_NEAR(en.dissipated_damping, lost, 0.03 * lost + 0.005 * 0.25 * rig.world.mass(0));
+}
+
 INSTANTIATE_TEST_SUITE_P(Restitution, RestitutionSweep, ::testing::Values(0.1, 0.3, 0.5, 0.7, 0.9, 1.0));
 
 TEST(LinearContact, ElasticImpactConservesEnergyThroughContact) {
@@ -240,6 +253,42 @@ TEST(ObliqueImpact, GrossSlidingMatchesImpulseTheory) {
   // r - overlap / 2, so the spin is short by about the mean overlap ratio (~1.5 % here).
   EXPECT_NEAR(rig.world.angularVelocity(0).y(), 5 * mu * vn / kR, 0.025 * 5 * mu * vn / kR);
   EXPECT_GT(rig.world.energy().dissipated_friction, 0.0);
+}
+
+// Chung & Ooi (2011) test 3: a sphere hits a wall at 3.9 m/s from 5 to 85 degrees off the normal (mu 0.092,
+// elastic in the normal direction). At every angle the tangential impulse stays within Coulomb's mu x the
+// normal impulse, and the kinetic energy lost is what friction booked as dissipated (the spring's work
+// over the slip, with nothing left in the released spring). Beyond tan(angle) = 7 mu (33 degrees) the
+// sphere slides throughout, and impulse theory gives the rebound: v_t - 2 mu v_n and w = 5 mu v_n / r.
+TEST(ObliqueImpact, IncidenceSweepKeepsCoulombAndTheEnergyBalance) {
+  const double mu = 0.092, speed = 3.9;
+  for (int degrees = 5; degrees <= 85; degrees += 10) {
+    const double angle = degrees * kPi / 180.0;
+    const double vn = speed * std::cos(angle), vt = speed * std::sin(angle);
+    Rig rig(material(1.0, mu));
+    rig.floor();
+    rig.add(Vec3(0, 0, kR + 1e-5), Vec3(vt, 0, -vn));
+    const auto before = rig.world.energy();
+    rig.runImpact();
+    const auto after = rig.world.energy();
+    const Vec3 v = rig.world.velocity(0), w = rig.world.angularVelocity(0);
+    EXPECT_NEAR(v.z(), vn, 2e-3 * vn) << degrees << " deg";
+    const double tangential_impulse = vt - v.x(), normal_impulse = vn + v.z();  // per unit mass
+    EXPECT_GE(tangential_impulse, 0.0) << degrees << " deg";
+    EXPECT_LE(tangential_impulse, mu * normal_impulse * (1.0 + 1e-9)) << degrees << " deg";
+    const double ke_before = before.kinetic_translational + before.kinetic_rotational;
+    const double ke_lost = ke_before - (after.kinetic_translational + after.kinetic_rotational);
+    EXPECT_EQ(after.dissipated_damping, 0.0);
+    EXPECT_NEAR(ke_lost, after.dissipated_friction, 2e-3 * ke_before) << degrees << " deg";
+    if (std::tan(angle) > 7.0 * mu * 1.05) {
+      EXPECT_NEAR(v.x(), vt - 2.0 * mu * vn, 0.02 * 2.0 * mu * vn) << degrees << " deg";
+      // The friction impulse spins the ball through the lever r - overlap / 2: (2/5) m r^2 w = m dv_t x
+      // lever, the lever between r and r less half the largest overlap, vn sqrt(m / k_n).
+      const double lever = w.y() * 0.4 * kR * kR / tangential_impulse;
+      EXPECT_LE(lever, kR * (1.0 + 1e-9)) << degrees << " deg";
+      EXPECT_GE(lever, kR - 0.5 * vn * std::sqrt(kMass / 1e5)) << degrees << " deg";
+    }
+  }
 }
 
 TEST(ObliqueImpact, BackspinReversesUnderSliding) {

@@ -262,6 +262,47 @@ TEST(TranslationalLeapfrog, ProjectileIsExact) {
               1e-9 * world.energy().total());
 }
 
+// PFC local damping takes alpha |F| from each force and torque component against the velocity, so a clump
+// falling under gravity accelerates at (1 - alpha) g and one spun up by a constant torque at
+// (1 - alpha) T / I, exactly under leapfrog; the work taken, alpha m g per metre fallen, is
+// dissipated_damping.
+TEST(LocalDamping, ReducesConstantLoadsByAlphaAndBooksTheLoss) {
+  const double alpha = 0.3, dt = 1e-3, g = 9.81, torque = 0.7;
+  const Vec3 inertia(0.5, 2.0, 3.0);
+  dem::WorldDef def;
+  def.gravity = Vec3(0, 0, -g);
+  def.time_step = dt;
+  dem::World world(def);
+  dem::MaterialDef damped;
+  damped.local_damping = alpha;
+  const auto mat = world.addMaterial(damped);
+  dem::ClumpShapeDef shape;
+  shape.spheres.push_back({Vec3::Zero(), 0.1});
+  shape.mass = 2.0;
+  shape.inertia = inertia.asDiagonal();
+  dem::ClumpDef c;
+  c.shape = world.addShape(shape);
+  c.material = mat;
+  c.position = Vec3(0, 0, 10);
+  c.velocity = Vec3(0.5, 0, -1.0);  // moving down from the start, so the damping's sign is set at t = 0
+  c.angular_velocity = Vec3(0, 1.0, 0);
+  world.addClump(c);
+  world.setExternalLoad(0, Vec3::Zero(), Vec3(0, torque, 0));
+  for (int s = 0; s < 800; ++s) world.step();
+  const double t = world.time();
+  const double a = (1.0 - alpha) * g;
+  EXPECT_NEAR(world.velocity(0).z(), -1.0 - a * t, 1e-12);
+  EXPECT_NEAR(world.position(0).z(), 10.0 - 1.0 * t - 0.5 * a * t * t, 1e-12);
+  EXPECT_NEAR(world.velocity(0).x(), 0.5, 1e-15);  // no force along x, nothing to damp
+  EXPECT_NEAR(world.position(0).x(), 0.5 * t, 1e-12);
+  EXPECT_NEAR(world.angularVelocity(0).y(), 1.0 + (1.0 - alpha) * torque * t / inertia.y(), 1e-12);
+  // Work taken by the translational damping: alpha m g over the height fallen; by the rotational: alpha T
+  // over the angle turned (1 t + (1 - alpha) T t^2 / (2 I)).
+  const double fallen = 10.0 - world.position(0).z();
+  const double turned = 1.0 * t + 0.5 * (1.0 - alpha) * torque * t * t / inertia.y();
+  EXPECT_NEAR(world.energy().dissipated_damping, alpha * (2.0 * g * fallen + torque * turned), 1e-10);
+}
+
 namespace {
 
 struct FreeBodyDef {

@@ -68,6 +68,9 @@ TEST(SceneJson, ParsesTheBaseScene) {
   EXPECT_DOUBLE_EQ(s.world.time_step, 1e-5);
   EXPECT_EQ(s.steps, 1000);
   EXPECT_EQ(s.world.gravity, dem::Vec3(0, 0, -9.81));
+  json weightless = baseScene();
+  weightless.erase("gravity");
+  EXPECT_EQ(parse(weightless).world.gravity, dem::Vec3::Zero());  // no key, no gravity
   ASSERT_EQ(s.materials.size(), 1u);
   EXPECT_EQ(s.materials[0].name, "stone");
   EXPECT_EQ(s.materials[0].density, 2650.0);
@@ -245,9 +248,16 @@ TEST(SceneJson, WallsAndMotions) {
   EXPECT_EQ(s.walls[1].angular_velocity, dem::Vec3(0, 0, 3.14));
   EXPECT_EQ(s.walls[2].motion, dem::WallMotion::Velocity);
   EXPECT_EQ(s.walls[2].velocity, dem::Vec3(0, 0, 0.01));
-  // Servo on a cylinder has no meaning.
+  // A servo cylinder changes its radius; a pressure needs the area it acts on (the radius alone is not one).
   scene["walls"][1]["motion"] = {{"type", "servo"}, {"target_force", 10}};
-  EXPECT_EQ(errorOf(scene).rfind("scene.json: /walls/1/motion/type: servo control", 0), 0u) << errorOf(scene);
+  const Scene radial = parse(scene);
+  EXPECT_EQ(radial.walls[1].motion, dem::WallMotion::Servo);
+  EXPECT_EQ(radial.walls[1].servo_target_force, 10.0);
+  scene["walls"][1]["motion"] = {{"type", "servo"}, {"target_pressure", 1e5}};
+  EXPECT_EQ(errorOf(scene).rfind("scene.json: /walls/1/motion/area: missing: a cylinder wall", 0), 0u)
+      << errorOf(scene);
+  scene["walls"][1]["motion"]["area"] = 0.02;
+  EXPECT_NEAR(parse(scene).walls[1].servo_target_force, 2000.0, 1e-9);
 }
 
 void writeTemplate(const std::filesystem::path& path, const std::string& units) {

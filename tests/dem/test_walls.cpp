@@ -6,6 +6,7 @@
 #include <clumpkit/dem/world.hpp>
 
 #include <cmath>
+#include <sstream>
 
 namespace dem = clumpkit::dem;
 using dem::Vec3;
@@ -165,6 +166,60 @@ TEST(Walls, ServoLidHoldsTargetForce) {
   EXPECT_NEAR(-rig.world.wall(0).force.z(), 5.0, 0.05);
   // Overlaps: 5 N / 1e5 N/m at each wall.
   EXPECT_NEAR(rig.world.wall(1).point.z(), 2 * kR - 2 * 5e-5, 2e-6);
+}
+
+// Two spheres touching on the axis of a servo cylinder (PFC's radial servo): the cylinder closes in and
+// holds a total normal force F on them. With one stiffness k for the wall and the spheres, each sphere at
+// x = +-a has wall overlap d = F / (2 k) and sphere overlap 2 r - 2 a = d, so a = r - d / 2 and the radius
+// settles at R = r + a - d = 2 r - 1.5 d. The cylinder's work is the energy it put in, and a checkpoint
+// taken while it moves resumes bit for bit.
+TEST(Walls, ServoCylinderHoldsTargetForceOnItsRadius) {
+  const double force = 5.0, k = 1e5, d = force / (2.0 * k);
+  auto build = [&](Rig& rig) {
+    dem::WallDef cyl;
+    cyl.type = dem::WallType::Cylinder;
+    cyl.normal = Vec3::UnitZ();
+    cyl.radius = 2 * kR + 2e-3;
+    cyl.motion = dem::WallMotion::Servo;
+    cyl.servo_target_force = force;
+    cyl.servo_gain = 0.3;
+    cyl.servo_max_speed = 0.05;
+    rig.wall(cyl);
+    rig.add(Vec3(kR, 0, 0));
+    rig.add(Vec3(-kR, 0, 0));
+  };
+  Rig rig(Vec3::Zero(), 5e-6, 0.3);
+  build(rig);
+  rig.run(2000);  // still closing in at its speed cap
+  EXPECT_NEAR(rig.world.wall(0).radial_velocity, -0.05, 1e-12);
+  // The servo sets its speed at the end of a step, so the cylinder moves from the second step on.
+  EXPECT_NEAR(rig.world.wall(0).def.radius, 2 * kR + 2e-3 - 0.05 * (rig.world.time() - 5e-6), 1e-12);
+  std::stringstream checkpoint;
+  rig.world.saveCheckpoint(checkpoint);
+  rig.run(38000);
+  const double radius = rig.world.wall(0).def.radius;
+  EXPECT_NEAR(radius, 2 * kR - 1.5 * d, 2e-7);
+  EXPECT_NEAR(rig.world.position(0).x(), kR - 0.5 * d, 2e-7);
+  EXPECT_NEAR(rig.world.position(1).x(), -(kR - 0.5 * d), 2e-7);
+  EXPECT_LT(std::abs(rig.world.wall(0).radial_velocity), 1e-6);
+  double on_wall = 0.0;
+  for (const auto& c : rig.world.contacts())
+    if (c.b == -1) on_wall += c.force.norm();
+  EXPECT_NEAR(on_wall, force, 0.01 * force);
+  // What the cylinder did is what the spheres hold (springs) plus what the dashpots took.
+  const auto e = rig.world.energy();
+  const double held = e.elastic + e.kinetic_translational + e.kinetic_rotational + e.dissipated_damping;
+  EXPECT_GT(e.wall_work, 0.0);
+  EXPECT_NEAR(e.wall_work, held, 0.02 * held);
+
+  Rig resumed(Vec3::Zero(), 5e-6, 0.3);
+  build(resumed);
+  resumed.world.loadCheckpoint(checkpoint);
+  EXPECT_EQ(resumed.world.wall(0).radial_velocity, -0.05);
+  resumed.run(38000);
+  EXPECT_EQ(resumed.world.wall(0).def.radius, radius);
+  EXPECT_EQ(resumed.world.position(0), rig.world.position(0));
+  EXPECT_EQ(resumed.world.energy().wall_work, e.wall_work);
 }
 
 TEST(Walls, ApplicationDrivenPoseIsFollowed) {

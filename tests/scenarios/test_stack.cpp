@@ -42,9 +42,9 @@ TEST(RestingStack, ColumnOfClumpsDoesNotCreepOrGainEnergy) {
   for (int c = 0; c < 3; ++c) x0.push_back(world.position(c));
   const auto e0 = world.energy();
   double worst_ke = 0.0, worst_total = 0.0;
-  for (int s = 0; s < 100000; ++s) {
+  for (int s = 0; s < 1000000; ++s) {
     world.step();
-    if (s % 100 == 0) {
+    if (s % 1000 == 0) {
       const auto e = world.energy();
       worst_ke = std::max(worst_ke, e.kinetic_translational + e.kinetic_rotational);
       worst_total = std::max(worst_total, e.total() - e0.total());
@@ -53,7 +53,7 @@ TEST(RestingStack, ColumnOfClumpsDoesNotCreepOrGainEnergy) {
   double creep = 0.0;
   for (int c = 0; c < 3; ++c) creep = std::max(creep, (world.position(c) - x0[c]).norm());
   const double mg = world.mass(0) * 9.81;
-  EXPECT_LT(creep, 1e-8);                    // m, over 1e5 steps
+  EXPECT_LT(creep, 1e-8);                    // m, over 1e6 steps
   EXPECT_LT(worst_total, 1e-9 * mg * 0.01);  // no energy growth (J)
   EXPECT_LT(worst_ke, 1e-12);
   // Four spheres on the floor; each turned layer rests on two spheres below each of its four spheres.

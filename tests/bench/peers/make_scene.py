@@ -611,11 +611,6 @@ def write_clumpkit(state, steps, d):
       ],
       "output": {"every": steps, "energy": True, "trajectory": True, "vtu": False, "checkpoint_every": 0},
   }
-  if state["variant"] == "bed":
-    # The bed starts at rest, so the energy monitor's scale (largest mechanical energy seen) is ~1e-6 J and
-    # the undamped bed's slow energy drift trips it within ~2,000 steps; the peers have no such stop, so it
-    # is kept (same work per check) with a limit that never stops the timed run.
-    scene["energy_growth_limit"] = 1.0e6
   write_json(os.path.join(d, "scene.json"), scene)
 
 

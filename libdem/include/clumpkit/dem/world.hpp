@@ -109,7 +109,8 @@ struct WallDef {
   WallMotion motion = WallMotion::Fixed;
   Vec3 velocity = Vec3::Zero();          ///< Velocity: translation, m/s
   Vec3 angular_velocity = Vec3::Zero();  ///< Rotation: about `point`, rad/s
-  // Servo: moves along `normal` to hold a target force (N) or pressure (Pa, force over `servo_area`).
+  // Servo: holds a target force (N) on the wall: a plane or disk moves along `normal`, a cylinder changes
+  // its radius (the force is then the sum of the normal forces on it, outward).
   double servo_target_force = 0.0;
   double servo_gain = 0.5;       ///< alpha < 1 in PFC's G = alpha A / (k_n N_c dt)
   double servo_max_speed = 1.0;  ///< m/s cap
@@ -122,8 +123,9 @@ struct WallState {
   Vec3 normal = Vec3::UnitZ();
   Vec3 velocity = Vec3::Zero();
   Vec3 angular_velocity = Vec3::Zero();
-  Vec3 force = Vec3::Zero();  ///< total force the particles exert on the wall at the last step
-  double work = 0.0;          ///< work done by the wall on the particles so far, J
+  Vec3 force = Vec3::Zero();     ///< total force the particles exert on the wall at the last step
+  double work = 0.0;             ///< work done by the wall on the particles so far, J
+  double radial_velocity = 0.0;  ///< servo cylinder: rate of change of def.radius, m/s (< 0 closes in)
 };
 
 struct WorldDef {
@@ -131,7 +133,7 @@ struct WorldDef {
   double time_step = 0.0;         ///< s; <= 0 picks a stable step automatically (see stableTimeStep)
   double time_step_safety = 0.2;  ///< fraction of the critical step used by "auto"
   /// Verlet skin, m. <= 0: automatic, chosen at each rebuild from the work it costs and saves, between
-  /// 0.05 and 0.5 of the smallest sphere radius (starting at 0.2). The skin changes the work done, never
+  /// 0.05 and 1.0 of the smallest sphere radius (starting at 0.2). The skin changes the work done, never
   /// the trajectory.
   double verlet_skin = 0.0;
   double max_overlap_ratio = 0.5;  ///< a sphere overlap beyond this fraction of the radius fails the run
