@@ -7,7 +7,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <regex>
@@ -230,8 +232,18 @@ TEST(Compact, HeightTargetSetsTheStoneMass) {
   json mixture = smallMixture();
   mixture["procedure"] = {{"type", "settle"}};
   mixture["specimen"] = {{"height_mm", 20}};
+  mixture["output"]["vtu"] = true;
   const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
   ASSERT_EQ(result.exit_code, 0) << result.output;
+  // The frames: a ParaView collection per kind, each listing the poured and the settled specimen.
+  for (const char* pvd : {"particles.pvd", "walls.pvd", "contacts.pvd"}) {
+    const std::string text = clumpkit::test::readFile(dir / "out" / "frames" / pvd);
+    EXPECT_NE(text.find("<VTKFile type=\"Collection\""), std::string::npos) << pvd;
+    size_t frames = 0;
+    for (size_t at = text.find("<DataSet"); at != std::string::npos; at = text.find("<DataSet", at + 1))
+      ++frames;
+    EXPECT_GE(frames, 2u) << pvd;
+  }
   const json summary = json::parse(clumpkit::test::readFile(dir / "out" / "summary.json"));
   const double expected_g = M_PI / 4.0 * 30.0 * 30.0 * 20.0 * 0.60 * 2.65e-3;
   EXPECT_NEAR(expected_g, 22.48, 0.01);
@@ -404,3 +416,57 @@ TEST(Compact, GyrationsStartFromASeatedSpecimen) {
 }
 
 }  // namespace
+
+namespace {
+
+std::vector<std::pair<std::string, std::filesystem::file_time_type>> cacheFiles(
+    const std::filesystem::path& dir) {
+  std::vector<std::pair<std::string, std::filesystem::file_time_type>> files;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    files.emplace_back(e.path().filename().string(), e.last_write_time());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+}  // namespace
+
+// A shape library is searched recursively for meshes and clumpkit-clump files (other files ignored). Each
+// mesh is converted once per fidelity level (the two classes here have two targets) into
+// OUTDIR/shape_cache, and a second run reuses the cache, unchanged, to the same specimen.
+TEST(Compact, ShapeLibraryOfMeshesAndTemplatesIsConvertedOnceAndCached) {
+  const auto dir = scratchDir("compact_library");
+  const auto lib = dir / "library";
+  std::filesystem::create_directories(lib / "scanned");
+  std::filesystem::copy_file(clumpkit::test::sourceDir() / "data/stones/stone_07_flat.stl",
+                             lib / "scanned" / "stone_07_flat.stl",
+                             std::filesystem::copy_options::overwrite_existing);
+  std::ofstream(lib / "notes.txt") << "not a shape\n";
+  std::ofstream(lib / "pair.clump.json") << R"({
+    "format": "clumpkit-clump", "version": 1,
+    "source": {"file": "pair.stl", "sha256": "00", "units": "mm"},
+    "mass_properties": {"volume": 700, "centroid": [1.5, 0, 0],
+                        "inertia_per_density": [[10000, 0, 0], [0, 30000, 0], [0, 0, 30000]],
+                        "principal_moments_per_density": [10000, 30000, 30000],
+                        "principal_axes": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]},
+    "spheres": [{"center": [0, 0, 0], "radius": 5}, {"center": [3, 0, 0], "radius": 5}],
+    "metrics": {"iou": 0.9, "volume_ratio": 1.0, "hausdorff": 0.5, "mean_distance": 0.1, "d_eq": 11.0,
+                "inertia_error": 0.01, "axis_angle_deg": 1.0, "min_radius": 5, "n_spheres": 2, "seconds": 0},
+    "generator": {"method": "default", "options": {}, "seed": 1}})";
+  json mixture = smallMixture();
+  mixture["shapes"] = "library";
+  mixture["procedure"] = {{"type", "settle"}};
+  const std::string file = writeMixture(dir, mixture);
+  const auto first = runClumpkit("compact " + file + " -o " + (dir / "out").string());
+  ASSERT_EQ(first.exit_code, 0) << first.output;
+  const auto cache = cacheFiles(dir / "out" / "shape_cache");
+  ASSERT_EQ(cache.size(), 2u);  // the mesh at each of the two classes' targets; the template is not converted
+  for (const auto& [name, time] : cache) EXPECT_NE(name.find(".clump.json"), std::string::npos) << name;
+  const std::string rows = clumpkit::test::readFile(dir / "out" / "compaction.csv");
+  const json summary = json::parse(clumpkit::test::readFile(dir / "out" / "summary.json"));
+  EXPECT_GT(summary["spheres"].get<int>(), summary["stones"].get<int>());  // clumps, not single spheres
+
+  const auto second = runClumpkit("compact " + file + " -o " + (dir / "out").string());
+  ASSERT_EQ(second.exit_code, 0) << second.output;
+  EXPECT_EQ(cacheFiles(dir / "out" / "shape_cache"), cache);
+  EXPECT_EQ(clumpkit::test::readFile(dir / "out" / "compaction.csv"), rows);
+}
