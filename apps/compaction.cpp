@@ -874,6 +874,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   // 4. Settle under gravity until the mean kinetic energy per stone falls below the threshold.
   const auto settle_start = std::chrono::steady_clock::now();
   const std::clock_t settle_cpu = std::clock();
+  const std::int64_t settle_first_step = world.stepCount();
   const double dt = world.timeStep();
   const auto settle_steps = static_cast<std::int64_t>(std::ceil(config.settle_max_s / dt));
   Progress settle("settle", settle_steps, "steps");
@@ -946,6 +947,19 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const auto compaction_start = std::chrono::steady_clock::now();
   const std::clock_t compaction_cpu = std::clock();
   const dem::StageTimes settle_stages = world.stageTimes();
+  const std::int64_t compaction_first_step = world.stepCount();
+  // Where the gyrations begin, so that their cost is reported apart from the seating: the platen's travel
+  // onto the specimen grows with its height, the gyrations' steps do not (benchmarks time both).
+  struct Mark {
+    std::chrono::steady_clock::time_point wall;
+    std::clock_t cpu = 0;
+    std::int64_t step = 0;
+    dem::StageTimes stages;
+  };
+  auto markNow = [&] {
+    return Mark{std::chrono::steady_clock::now(), std::clock(), world.stepCount(), world.stageTimes()};
+  };
+  Mark gyrations_mark = markNow();
 
   // 5. Compaction: the platen is placed on the specimen and servo-controlled to the target force.
   std::vector<CompactionRow> rows;
@@ -1063,6 +1077,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     // The tilt is eased in over the first quarter gyration so the mould does not jerk the specimen.
     const double t0 = checkpoint.gyration_start;
     gyration_start = t0;
+    gyrations_mark = markNow();
     for (int g = resuming ? resumed.gyrations_done + 1 : 1; g <= proc.gyrations; ++g) {
       for (std::int64_t k = 0; k < steps_per_gyration; ++k) {
         const double t = world.time() - t0;
@@ -1257,10 +1272,30 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
                             {"broad_phase", a.broad_phase - b.broad_phase},
                             {"contacts", a.contacts - b.contacts},
                             {"reduce", a.reduce - b.reduce},
-                            {"neighbour_rebuilds", a.rebuilds - b.rebuilds}};
+                            {"neighbour_rebuilds", a.rebuilds - b.rebuilds},
+                            {"rebuilds_for_clumps", a.rebuilds_for_clumps - b.rebuilds_for_clumps},
+                            {"rebuilds_for_walls", a.rebuilds_for_walls - b.rebuilds_for_walls},
+                            {"rebuilds_for_skin", a.rebuilds_for_skin - b.rebuilds_for_skin},
+                            {"rebuilds_forced", a.rebuilds_forced - b.rebuilds_forced}};
     };
     summary["dem_stage_wall_time_s"] = {{"settle", stages(settle_stages, dem::StageTimes{})},
                                         {"compaction", stages(all, settle_stages)}};
+    // Steps of this run per stage; a gyratory compaction's parts apart (seat: the load ramp and the hold
+    // until the platen carries the load; none when resuming between gyrations).
+    const std::int64_t end_step = world.stepCount();
+    summary["steps"] = {{"settle", compaction_first_step - settle_first_step},
+                        {"compaction", end_step - compaction_first_step}};
+    if (gyratory) {
+      const Mark& g = gyrations_mark;
+      summary["steps"]["seat"] = g.step - compaction_first_step;
+      summary["steps"]["gyrations"] = end_step - g.step;
+      summary["stage_wall_time_s"]["seat"] = seconds(compaction_start, g.wall);
+      summary["stage_wall_time_s"]["gyrations"] = seconds(g.wall, compaction_end);
+      summary["stage_cpu_time_s"]["seat"] = cpu(compaction_cpu, g.cpu);
+      summary["stage_cpu_time_s"]["gyrations"] = cpu(g.cpu, compaction_end_cpu);
+      summary["dem_stage_wall_time_s"]["seat"] = stages(g.stages, settle_stages);
+      summary["dem_stage_wall_time_s"]["gyrations"] = stages(all, g.stages);
+    }
   }
   summary["seed"] = config.seed;
   if (resuming)

@@ -313,19 +313,39 @@ void World::Impl::updateSpheres() {
   parallelFor(numClumps(), threads, [&](int c) { placeMembers(c); });
 }
 
-bool World::Impl::needsRebuild(int past_skin) const {
-  if (dirty) return true;
-  if (past_skin > 0 || skinShrinkPays()) return true;
+World::Impl::RebuildCause World::Impl::rebuildCause(int past_skin) const {
+  if (dirty) return RebuildCause::Forced;
+  if (past_skin > 0) return RebuildCause::Clumps;
   if (past_skin < 0) {
     const int n = numClumps();
     for (int c = 0; c < n; ++c)
-      if (movedPastSkin(c)) return true;
+      if (movedPastSkin(c)) return RebuildCause::Clumps;
   }
+  if (skinShrinkPays()) return RebuildCause::Skin;
   const double limit = 0.5 * skin;
   const Vec3 margin = Vec3::Constant(max_radius + skin);
   for (int w = 0; w < static_cast<int>(walls.size()); ++w)
-    if (!(wallMoveBound(w, box_lo - margin, box_hi + margin) <= limit)) return true;
-  return false;
+    if (!(wallMoveBound(w, box_lo - margin, box_hi + margin) <= limit)) return RebuildCause::Walls;
+  return RebuildCause::None;
+}
+
+void World::Impl::countRebuild(RebuildCause cause) {
+  ++times.rebuilds;
+  switch (cause) {
+    case RebuildCause::Clumps:
+      ++times.rebuilds_for_clumps;
+      break;
+    case RebuildCause::Walls:
+      ++times.rebuilds_for_walls;
+      break;
+    case RebuildCause::Skin:
+      ++times.rebuilds_for_skin;
+      break;
+    case RebuildCause::Forced:
+    case RebuildCause::None:
+      ++times.rebuilds_forced;
+      break;
+  }
 }
 
 void World::Impl::checkFinite(StepStats& stats) const {

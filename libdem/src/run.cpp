@@ -271,8 +271,12 @@ RunResult runScene(const Scene& scene, const RunOptions& options) {
         " sphere-steps/s on " + std::to_string(options.threads > 0 ? options.threads : scene.world.threads) +
         " thread(s)");
   if (steps > 0.0)
-    log("neighbour lists: " + std::to_string(world.stageTimes().rebuilds) + " rebuilds, skin " +
-        number(world.verletSkin()) + " m" + (scene.world.verlet_skin > 0.0 ? "" : " (automatic)") +
+    log("neighbour lists: " + std::to_string(world.stageTimes().rebuilds) + " rebuilds (" +
+        std::to_string(world.stageTimes().rebuilds_for_clumps) + " for clumps, " +
+        std::to_string(world.stageTimes().rebuilds_for_walls) + " for walls, " +
+        std::to_string(world.stageTimes().rebuilds_for_skin) + " to thin the skin, " +
+        std::to_string(world.stageTimes().rebuilds_forced) + " forced), skin " + number(world.verletSkin()) +
+        " m" + (scene.world.verlet_skin > 0.0 ? "" : " (automatic)") +
         (world.stageTimes().sorted_splits > 0
              ? ", threads in slabs after " + std::to_string(world.stageTimes().sorted_splits) + " of them"
              : ""));

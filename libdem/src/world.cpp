@@ -536,10 +536,11 @@ StepStats World::step() {
   } else {
     if (fused == FusedStep::NotRun) m.kickDriftPlace();  // kick (dt/2), drift, member spheres; walls move
     const auto t1 = Clock::now();
-    if (fused == FusedStep::RebuildDue || m.needsRebuild()) {  // broad phase
+    const auto cause = m.rebuildCause(m.clumps_past_skin);
+    if (cause != World::Impl::RebuildCause::None) {  // broad phase
+      m.countRebuild(cause);
       m.rebuildNeighbours();
       stats.rebuilt_neighbours = true;
-      ++m.times.rebuilds;
     }
     const auto t2 = Clock::now();
     m.computeContactForces(stats);  // narrow phase and contact laws
@@ -605,7 +606,10 @@ FusedStep World::Impl::fusedStep(double (&stage)[2]) {
     }
   }
   stage[0] = t1 - t0;
-  if (rebuild) return FusedStep::RebuildDue;
+  if (rebuild) {
+    clumps_past_skin = past;  // for the rebuild's cause
+    return FusedStep::RebuildDue;
+  }
   nonfinite_clumps = bad;
   stage[1] = t2 - t1;
   return FusedStep::Done;

@@ -398,8 +398,11 @@ struct World::Impl {
   }
   /// The lists must be rebuilt before this step's contacts; past_skin counts the clumps movedPastSkin
   /// (-1: not counted, so they are checked here).
-  bool needsRebuild(int past_skin) const;
+  enum class RebuildCause { None, Forced, Clumps, Skin, Walls };
+  RebuildCause rebuildCause(int past_skin) const;
+  bool needsRebuild(int past_skin) const { return rebuildCause(past_skin) != RebuildCause::None; }
   bool needsRebuild() const { return needsRebuild(clumps_past_skin); }
+  void countRebuild(RebuildCause cause);  ///< in StageTimes
   bool finiteState(int c) const {
     return std::isfinite(pos[c].sum() + vel[c].sum() + ang_mom[c].sum() + orient[c].coeffs().sum());
   }

@@ -406,6 +406,28 @@ TEST(Compact, GyrationsStartFromASeatedSpecimen) {
     EXPECT_NE(run.output.find("platen seated after"), std::string::npos) << run.output;
     const json summary = json::parse(clumpkit::test::readFile(sub / "out" / "summary.json"));
     EXPECT_GT(summary["seated_after_s"].get<double>(), 0.25 * period);
+    // The seat and the gyrations are counted and timed apart (benchmarks judge the cost per step on the
+    // gyrations, whose steps do not depend on the specimen's height).
+    const json& steps = summary["steps"];
+    const double dt = summary["time_step_s"].get<double>();
+    EXPECT_EQ(steps["settle"].get<long long>(), 0);  // resumed from the settled specimen
+    EXPECT_EQ(steps["gyrations"].get<long long>(), 6 * static_cast<long long>(std::ceil(period / dt)));
+    EXPECT_EQ(steps["seat"].get<long long>() + steps["gyrations"].get<long long>(),
+              steps["compaction"].get<long long>());
+    EXPECT_NEAR(steps["seat"].get<double>() * dt, summary["seated_after_s"].get<double>(), 1e-9);
+    const json& wall = summary["stage_wall_time_s"];
+    EXPECT_NEAR(wall["seat"].get<double>() + wall["gyrations"].get<double>(),
+                wall["compaction"].get<double>(), 1e-6 + 1e-3 * wall["compaction"].get<double>());
+    const json& dem_stages = summary["dem_stage_wall_time_s"];
+    const json& seat_stages = dem_stages["seat"];
+    EXPECT_EQ(seat_stages["neighbour_rebuilds"].get<long long>() +
+                  dem_stages["gyrations"]["neighbour_rebuilds"].get<long long>(),
+              dem_stages["compaction"]["neighbour_rebuilds"].get<long long>());
+    EXPECT_EQ(seat_stages["rebuilds_for_clumps"].get<long long>() +
+                  seat_stages["rebuilds_for_walls"].get<long long>() +
+                  seat_stages["rebuilds_for_skin"].get<long long>() +
+                  seat_stages["rebuilds_forced"].get<long long>(),
+              seat_stages["neighbour_rebuilds"].get<long long>());
     std::vector<double> h;
     for (const auto& row : readCsv(sub / "out" / "compaction.csv", &header)) h.push_back(row[2]);
     ASSERT_EQ(h.size(), 7u);

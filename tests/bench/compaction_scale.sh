@@ -7,8 +7,11 @@
 #     ~1,000-clump 100 mm specimen (target < 10 min on 2 cores) and, with BIG=1, a short run of a 150 mm
 #     mould of the stones >= 2.36 mm (BIG_COUNT clumps, default 2000: the smallest stones set the time step
 #     as in the full specimen) extrapolated linearly to the 15,000-clump specimen (target < 2 h).
-# The compaction stage is timed alone (summary.json stage_wall_time_s.compaction: the load ramp of a quarter
-# gyration and GYRATIONS gyrations); library conversion and settling are reported apart. Wall time depends
+# The compaction stage is timed in its two parts (summary.json stage_wall_time_s.seat and .gyrations, with
+# their steps): the seat (a quarter-gyration load ramp, then the hold until the platen carries the load) and
+# GYRATIONS gyrations; library conversion and settling are reported apart. In the fixed 100 mm mould the
+# specimen's height grows with the stone count, and with it the platen's travel onto it: the seat's steps
+# grow with the count, the gyrations' do not, so linearity is judged on the cost per step. Wall time depends
 # on the load of the machine (noted per run); processor time (all threads) is given too.
 # Knobs that shorten a measurement without changing the cost of a step: PERIOD (s per gyration, default
 # 0.01, the mixture default), SETTLE_S (longest settling, default 0.5), TIME_STEP (s, default "auto").
@@ -70,9 +73,10 @@ mixture() {
 }
 
 csv=$out/compaction_scale.csv
-cols="run,mould_mm,cutoff_mm,stones,spheres,time_step_s,auto_time_step_s,library_s,settle_s,compaction_s"
-cols+=",compaction_cpu_s,steps,us_per_step,us_per_sphere_step_cpu,est100_wall_s,est100_auto_wall_s"
-cols+=",est100_cpu_s,est100_auto_cpu_s,load_before,load_after"
+cols="run,mould_mm,cutoff_mm,stones,spheres,final_height_mm,time_step_s,auto_time_step_s,library_s,settle_s"
+cols+=",settle_steps,seat_s,seat_cpu_s,seat_steps,gyrations_s,gyrations_cpu_s,gyration_steps,us_per_step"
+cols+=",us_per_sphere_step_cpu,seat_us_per_sphere_step_cpu,est100_wall_s,est100_auto_wall_s,est100_cpu_s"
+cols+=",est100_auto_cpu_s,load_before,load_after"
 echo "$cols" >"$csv"
 
 # run NAME DIAMETER CUTOFF MASS: one compaction, one CSV row; echoes the stone count.
@@ -91,17 +95,24 @@ run() {
   }
   load_after=$(cut -d' ' -f1 /proc/loadavg)
   [[ -d $out/cache_$cutoff || ! -d $out/$name/shape_cache ]] || cp -r "$out/$name/shape_cache" "$out/cache_$cutoff"
-  # Steps of the compaction stage: a quarter-gyration load ramp, then GYRATIONS gyrations.
+  # The compaction stage in its two parts, with their steps (summary.json steps): the seat (a quarter-
+  # gyration load ramp, then the hold until the platen carries the load: its steps grow with the height of
+  # the specimen) and the GYRATIONS gyrations (a fixed number of steps). Per-step costs are the gyrations'.
   jq -r --arg name "$name" --argjson d "$diameter" --argjson cut "$cutoff" --argjson g "$gyrations" \
-    --argjson period "$period" --argjson p100 "$default_period" --arg lb "$load_before" --arg la "$load_after" --arg auto_env "${AUTO_STEP:-0}" '
+    --argjson p100 "$default_period" --arg lb "$load_before" --arg la "$load_after" --arg auto_env "${AUTO_STEP:-0}" '
     .time_step_s as $dt | (.time_step_safety // 0.2) as $safety
     | ($safety * (.stable_time_step_s // ($auto_env | tonumber / $safety))) as $auto
-    | ((0.25 * $period / $dt | ceil) + $g * ($period / $dt | ceil)) as $steps
-    | (.stage_wall_time_s.compaction / $steps) as $wall | (.stage_cpu_time_s.compaction / $steps) as $cpu
-    | [$name, $d, $cut, .stones, .spheres, $dt, $auto, .stage_wall_time_s.preparation,
-       .stage_wall_time_s.settle, .stage_wall_time_s.compaction, .stage_cpu_time_s.compaction, $steps,
-       ($wall * 1e6), ($cpu / .spheres * 1e6), (100 * $p100 / $dt * $wall), (100 * $p100 / $auto * $wall),
-       (100 * $p100 / $dt * $cpu), (100 * $p100 / $auto * $cpu), $lb, $la] | @csv' \
+    | .steps.gyrations as $steps | .stage_wall_time_s.gyrations as $gw | .stage_cpu_time_s.gyrations as $gc
+    | ($gw / $steps) as $wall | ($gc / $steps) as $cpu
+    # 100 gyrations of the default period: the seat as measured, then 100 x the steps of one gyration.
+    | (100 * $p100 / $dt) as $n100 | (100 * $p100 / $auto) as $n100auto
+    | [$name, $d, $cut, .stones, .spheres, .final_height_mm, $dt, $auto, .stage_wall_time_s.preparation,
+       .stage_wall_time_s.settle, .steps.settle, .stage_wall_time_s.seat, .stage_cpu_time_s.seat, .steps.seat,
+       $gw, $gc, $steps, ($wall * 1e6), ($cpu / .spheres * 1e6),
+       (.stage_cpu_time_s.seat / .steps.seat / .spheres * 1e6),
+       (.stage_wall_time_s.seat + $n100 * $wall), (.stage_wall_time_s.seat * $dt / $auto + $n100auto * $wall),
+       (.stage_cpu_time_s.seat + $n100 * $cpu), (.stage_cpu_time_s.seat * $dt / $auto + $n100auto * $cpu),
+       $lb, $la] | @csv' \
     "$out/$name/summary.json" | tr -d '"' >>"$csv"
   jq -r .stones "$out/$name/summary.json"
 }
@@ -132,21 +143,21 @@ fi
 echo "Shapes: $shapes; $gyrations gyrations of $period s; time step $time_step; --threads $threads;" \
   "$(nproc) cores. Estimates: 100 gyrations of $default_period s."
 echo
-echo "| run | mould (mm) | cut-off (mm) | stones | spheres | time step (s) | auto step (s) | library (s) | settle (s) | compaction (s) | CPU (s) | steps | wall us/step | CPU us per sphere-step | 100 gyr. wall, this step (min) | 100 gyr. wall, auto step (min) | load before/after |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
-tail -n +2 "$csv" | awk -F, '{printf "| %s | %s | %s | %s | %s | %.3g | %.3g | %.1f | %.1f | %.1f | %.1f | %s | %.0f | %.3f | %.1f | %.1f | %s / %s |\n",
-  $1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15 / 60, $16 / 60, $19, $20}'
+echo "| run | mould (mm) | cut-off (mm) | stones | spheres | final height (mm) | time step (s) | library (s) | settle (s) | seat (s) | seat steps | gyrations (s) | gyration steps | gyrations: wall us/step | gyrations: CPU ns per sphere-step | seat: CPU ns per sphere-step | 100 gyr. wall, this step (min) | 100 gyr. wall, auto step (min) | load before/after |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+tail -n +2 "$csv" | awk -F, '{printf "| %s | %s | %s | %s | %s | %.1f | %.3g | %.1f | %.1f | %.1f | %d | %.1f | %d | %.0f | %.1f | %.1f | %.1f | %.1f | %s / %s |\n",
+  $1, $2, $3, $4, $5, $6, $7, $9, $10, $12, $14, $15, $17, $18, $19 * 1e3, $20 * 1e3, $21 / 60, $22 / 60, $25, $26}'
 echo
-# Linearity: processor time per step against stones (100 mm runs), and the CPU estimates for 100
+# Linearity: processor time per gyration step against stones (100 mm runs), and the CPU estimates for 100
 # gyrations of the default period at the run's step and at "auto" (1 thread; 2 threads at best halve them).
-awk -F, 'NR > 1 && $2 == 100 { n++; x += $4; y += $11 / $12; xx += $4 * $4; xy += $4 * $11 / $12;
-    printf "  %d stones, %d spheres: %.3f CPU us per sphere-step; 100 gyrations: %.1f CPU min (this step), %.1f (auto)\n",
-      $4, $5, $14, $17 / 60, $18 / 60 }
+awk -F, 'NR > 1 && $2 == 100 { n++; x += $4; y += $16 / $17; xx += $4 * $4; xy += $4 * $16 / $17;
+    printf "  %d stones, %d spheres, %.1f mm: %.1f CPU ns per sphere-step in the gyrations, %.1f in the seat (%d steps); 100 gyrations: %.1f CPU min (this step), %.1f (auto)\n",
+      $4, $5, $6, $19 * 1e3, $20 * 1e3, $14, $23 / 60, $24 / 60 }
   END {
     if (n < 2) exit;
     b = (n * xy - x * y) / (n * xx - x * x); a = (y - b * x) / n;
-    printf "Fit (100 mm runs): CPU s/step = %.4g + %.4g x stones\n", a, b;
+    printf "Fit (100 mm runs, gyrations): CPU s/step = %.4g + %.4g x stones\n", a, b;
   }' "$csv"
 awk -F, 'NR > 1 && $1 == "big" {
     printf "150 mm, >= 2.36 mm, %d stones: 100 gyrations x 15,000 / %d: %.2f CPU h (this step), %.2f (auto)\n",
-      $4, $4, $17 / 3600 * 15000 / $4, $18 / 3600 * 15000 / $4 }' "$csv"
+      $4, $4, $23 / 3600 * 15000 / $4, $24 / 3600 * 15000 / $4 }' "$csv"

@@ -185,6 +185,12 @@ TEST(BroadPhase, TiltingWallsMissNoContactAndRebuildRarely) {
   const double loose_every = 0.5 * kSkin / (2.0 * (far + kMould) * kTilt * kOmega * kDt);
   EXPECT_LT(rebuilds, 0.6 * kSteps / loose_every) << rebuilds << " rebuilds";
   EXPECT_GT(rebuilds, 10);
+  // Each rebuild is put down to its first cause: here mostly the walls' motion (the spheres they push
+  // rebuild some: 30 of 104).
+  const dem::StageTimes& t = world.stageTimes();
+  EXPECT_EQ(t.rebuilds, rebuilds);
+  EXPECT_EQ(t.rebuilds_for_clumps + t.rebuilds_for_walls + t.rebuilds_for_skin + t.rebuilds_forced, rebuilds);
+  EXPECT_GT(t.rebuilds_for_walls, 2 * t.rebuilds_for_clumps);
 }
 
 namespace {
@@ -235,6 +241,11 @@ TEST(BroadPhase, AutomaticSkinThinsAtRestAndThickensInMotion) {
   EXPECT_DOUBLE_EQ(rest.verletSkin(), 0.05 * kRadius);
   EXPECT_EQ(rest.numNeighbourPairs(), 0);
   EXPECT_EQ(rest.stageTimes().rebuilds, 2);  // 0.2 r to 0.1 r to 0.05 r, then nothing left to save
+  EXPECT_EQ(rest.stageTimes().rebuilds_for_skin, 2);
+  rest.setPose(0, rest.position(0), rest.orientation(0));  // set by hand: searched again at the next step
+  EXPECT_TRUE(rest.step().rebuilt_neighbours);
+  EXPECT_EQ(rest.stageTimes().rebuilds_forced, 1);
+  EXPECT_EQ(rest.stageTimes().rebuilds, 3);
   for (int c = 0; c < rest.numClumps(); ++c) ASSERT_EQ(rest.velocity(c), Vec3::Zero());
 
   dem::World gas = sphereLattice(2.5 * kRadius, 2.0);
@@ -245,6 +256,9 @@ TEST(BroadPhase, AutomaticSkinThinsAtRestAndThickensInMotion) {
   }
   EXPECT_GT(collisions, 50);
   EXPECT_DOUBLE_EQ(gas.verletSkin(), 1.0 * kRadius);
+  const dem::StageTimes& t = gas.stageTimes();
+  EXPECT_GT(t.rebuilds, 10);
+  EXPECT_EQ(t.rebuilds_for_clumps, t.rebuilds);  // no walls, and no skin a rest would thin
 }
 
 // Contacts coming and going while the skin thins: the spheres of a lattice fall under gravity into a box

@@ -162,7 +162,11 @@ struct StageTimes {
   double broad_phase = 0.0;  ///< neighbour-list rebuilds
   double contacts = 0.0;     ///< narrow phase and contact laws
   double reduce = 0.0;       ///< per-clump force sums, gravity, local damping, walls
-  long long rebuilds = 0;    ///< neighbour-list rebuilds done
+  long long rebuilds = 0;    ///< neighbour-list rebuilds done, of which (the first cause that applied):
+  long long rebuilds_for_clumps = 0;  ///< a clump moved or turned past half the skin
+  long long rebuilds_for_walls = 0;   ///< a wall moved past half the skin
+  long long rebuilds_for_skin = 0;    ///< idle pairs of a bed at rest paid for a thinner skin
+  long long rebuilds_forced = 0;      ///< clumps or walls added or set by hand, a restart
   /// Neighbour-list builds (the first one and those after a restart included) after which the threads
   /// took the clumps in slabs across the scene rather than by index, because index order put many
   /// touching clumps on different threads (README, "Threads").
