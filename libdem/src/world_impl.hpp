@@ -396,13 +396,12 @@ struct World::Impl {
     const double chord = 2.0 * std::sqrt(std::max(0.0, 1.0 - cos_half * cos_half) + 1e-15);
     return !(move + chord * clump_reach[c] <= 0.5 * skin);
   }
-  /// The lists must be rebuilt before this step's contacts; past_skin counts the clumps movedPastSkin
-  /// (-1: not counted, so they are checked here).
+  /// Why the lists must be rebuilt before this step's contacts (the first cause that applies), or None;
+  /// past_skin counts the clumps movedPastSkin (-1: not counted, so they are checked here).
   enum class RebuildCause { None, Forced, Clumps, Skin, Walls };
   RebuildCause rebuildCause(int past_skin) const;
   bool needsRebuild(int past_skin) const { return rebuildCause(past_skin) != RebuildCause::None; }
-  bool needsRebuild() const { return needsRebuild(clumps_past_skin); }
-  void countRebuild(RebuildCause cause);  ///< in StageTimes
+  void countRebuild(RebuildCause cause);  ///< in StageTimes' rebuild counts
   bool finiteState(int c) const {
     return std::isfinite(pos[c].sum() + vel[c].sum() + ang_mom[c].sum() + orient[c].coeffs().sum());
   }
