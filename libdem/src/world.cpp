@@ -536,7 +536,10 @@ StepStats World::step() {
   } else {
     if (fused == FusedStep::NotRun) m.kickDriftPlace();  // kick (dt/2), drift, member spheres; walls move
     const auto t1 = Clock::now();
-    const auto cause = m.rebuildCause(m.clumps_past_skin);
+    auto cause = m.rebuildCause(m.clumps_past_skin);
+    // The fused step decided from this same state; a rebuild it asked for is never skipped.
+    if (fused == FusedStep::RebuildDue && cause == World::Impl::RebuildCause::None)
+      cause = World::Impl::RebuildCause::Forced;
     if (cause != World::Impl::RebuildCause::None) {  // broad phase
       m.countRebuild(cause);
       m.rebuildNeighbours();

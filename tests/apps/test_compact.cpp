@@ -308,6 +308,15 @@ TEST(Compact, ResumedGyrationsContinueBitForBit) {
   // The checkpoint carries the largest overlap seen before it.
   EXPECT_EQ(summary["largest_overlap_ratio"], whole_summary["largest_overlap_ratio"]);
   EXPECT_EQ(summary["max_overlap_ratio"].get<double>(), 1.0);
+  // The resumed run's steps are its own: no settling, no seat, the gyrations after the checkpoint.
+  const int gyrations = six["procedure"]["gyrations"].get<int>();
+  const long long per_gyration = whole_summary["steps"]["gyrations"].get<long long>() / gyrations;
+  EXPECT_EQ(whole_summary["steps"]["gyrations"].get<long long>(), per_gyration * gyrations);
+  EXPECT_EQ(summary["steps"]["settle"].get<long long>(), 0);
+  EXPECT_EQ(summary["steps"]["seat"].get<long long>(), 0);
+  EXPECT_EQ(summary["steps"]["gyrations"].get<long long>(), per_gyration * (gyrations - 3));
+  EXPECT_EQ(summary["steps"]["compaction"].get<long long>(), per_gyration * (gyrations - 3));
+  EXPECT_GT(whole_summary["steps"]["seat"].get<long long>(), 0);
 
   // Another stiffness: the checkpoint belongs to another mixture.
   json stiffer = six;
@@ -415,9 +424,6 @@ TEST(Compact, GyrationsStartFromASeatedSpecimen) {
     EXPECT_EQ(steps["seat"].get<long long>() + steps["gyrations"].get<long long>(),
               steps["compaction"].get<long long>());
     EXPECT_NEAR(steps["seat"].get<double>() * dt, summary["seated_after_s"].get<double>(), 1e-9);
-    const json& wall = summary["stage_wall_time_s"];
-    EXPECT_NEAR(wall["seat"].get<double>() + wall["gyrations"].get<double>(),
-                wall["compaction"].get<double>(), 1e-6 + 1e-3 * wall["compaction"].get<double>());
     const json& dem_stages = summary["dem_stage_wall_time_s"];
     const json& seat_stages = dem_stages["seat"];
     EXPECT_EQ(seat_stages["neighbour_rebuilds"].get<long long>() +

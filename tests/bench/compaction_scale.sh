@@ -98,7 +98,7 @@ run() {
   # The compaction stage in its two parts, with their steps (summary.json steps): the seat (a quarter-
   # gyration load ramp, then the hold until the platen carries the load: its steps grow with the height of
   # the specimen) and the GYRATIONS gyrations (a fixed number of steps). Per-step costs are the gyrations'.
-  jq -r --arg name "$name" --argjson d "$diameter" --argjson cut "$cutoff" --argjson g "$gyrations" \
+  jq -r --arg name "$name" --argjson d "$diameter" --argjson cut "$cutoff" \
     --argjson p100 "$default_period" --arg lb "$load_before" --arg la "$load_after" --arg auto_env "${AUTO_STEP:-0}" '
     .time_step_s as $dt | (.time_step_safety // 0.2) as $safety
     | ($safety * (.stable_time_step_s // ($auto_env | tonumber / $safety))) as $auto

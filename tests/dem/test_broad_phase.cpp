@@ -108,11 +108,14 @@ TEST(BroadPhase, PairsInsideOneClumpAreNeverContacts) {
 // A precessing mould (the gyratory compactor) and a tilting floor, their poses set by the application
 // every step: the tight bound on how far a wall moved (|dp| + D |dn|) must never miss a sphere-wall
 // contact, and must rebuild clearly less often than the old, loose bound |dp| + 2 |dn| (D + R) would.
-TEST(BroadPhase, TiltingWallsMissNoContactAndRebuildRarely) {
+namespace {
+
+void tiltingWalls(int threads, dem::StageTimes* out) {
   constexpr double kRadius = 1e-3, kMould = 0.02, kHeight = 0.04, kSkin = 2e-4, kDt = 1e-5;
   constexpr double kTilt = 0.05, kOmega = 2.0 * M_PI / 0.02;
   constexpr int kSteps = 2000;  // one precession
   dem::World world(gravityFree(kDt, kSkin));
+  world.setThreads(threads);
   dem::MaterialDef mat;
   mat.normal_stiffness = 2e3;  // soft, heavily damped: the walls barely push the spheres about
   mat.restitution = 0.1;
@@ -191,6 +194,21 @@ TEST(BroadPhase, TiltingWallsMissNoContactAndRebuildRarely) {
   EXPECT_EQ(t.rebuilds, rebuilds);
   EXPECT_EQ(t.rebuilds_for_clumps + t.rebuilds_for_walls + t.rebuilds_for_skin + t.rebuilds_forced, rebuilds);
   EXPECT_GT(t.rebuilds_for_walls, 2 * t.rebuilds_for_clumps);
+  *out = t;
+}
+
+}  // namespace
+
+TEST(BroadPhase, TiltingWallsMissNoContactAndRebuildRarely) {
+  dem::StageTimes one, two;
+  tiltingWalls(1, &one);
+  // Two threads decide each rebuild inside the fused step: the same rebuilds, for the same causes.
+  tiltingWalls(2, &two);
+  EXPECT_EQ(two.rebuilds, one.rebuilds);
+  EXPECT_EQ(two.rebuilds_for_clumps, one.rebuilds_for_clumps);
+  EXPECT_EQ(two.rebuilds_for_walls, one.rebuilds_for_walls);
+  EXPECT_EQ(two.rebuilds_for_skin, one.rebuilds_for_skin);
+  EXPECT_EQ(two.rebuilds_forced, one.rebuilds_forced);
 }
 
 namespace {

@@ -162,11 +162,14 @@ struct StageTimes {
   double broad_phase = 0.0;  ///< neighbour-list rebuilds
   double contacts = 0.0;     ///< narrow phase and contact laws
   double reduce = 0.0;       ///< per-clump force sums, gravity, local damping, walls
-  long long rebuilds = 0;    ///< neighbour-list rebuilds done, of which (the first cause that applied):
+  /// Neighbour-list rebuilds done by step() (not the first build, nor the one after loading a checkpoint),
+  /// of which, by the first cause that applied:
+  long long rebuilds = 0;
   long long rebuilds_for_clumps = 0;  ///< a clump moved or turned past half the skin
-  long long rebuilds_for_walls = 0;   ///< a wall moved past half the skin
-  long long rebuilds_for_skin = 0;    ///< idle pairs of a bed at rest paid for a thinner skin
-  long long rebuilds_forced = 0;      ///< clumps or walls added or set by hand, a restart
+  long long rebuilds_for_walls =
+      0;                            ///< a wall moved past half the skin (set through wall() or by its motion)
+  long long rebuilds_for_skin = 0;  ///< idle pairs of a bed at rest paid for a thinner skin
+  long long rebuilds_forced = 0;    ///< a clump set by hand (setPose) or the clumps sorted (sortClumps)
   /// Neighbour-list builds (the first one and those after a restart included) after which the threads
   /// took the clumps in slabs across the scene rather than by index, because index order put many
   /// touching clumps on different threads (README, "Threads").
