@@ -959,7 +959,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   auto markNow = [&] {
     return Mark{std::chrono::steady_clock::now(), std::clock(), world.stepCount(), world.stageTimes()};
   };
-  Mark gyrations_mark = markNow();
+  Mark gyrations_mark;  // taken where the gyrations begin (gyratory only)
 
   // 5. Compaction: the platen is placed on the specimen and servo-controlled to the target force.
   std::vector<CompactionRow> rows;

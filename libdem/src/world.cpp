@@ -536,10 +536,8 @@ StepStats World::step() {
   } else {
     if (fused == FusedStep::NotRun) m.kickDriftPlace();  // kick (dt/2), drift, member spheres; walls move
     const auto t1 = Clock::now();
-    auto cause = m.rebuildCause(m.clumps_past_skin);
-    // The fused step decided from this same state; a rebuild it asked for is never skipped.
-    if (fused == FusedStep::RebuildDue && cause == World::Impl::RebuildCause::None)
-      cause = World::Impl::RebuildCause::Forced;
+    const auto cause =
+        fused == FusedStep::RebuildDue ? m.fused_rebuild_cause : m.rebuildCause(m.clumps_past_skin);
     if (cause != World::Impl::RebuildCause::None) {  // broad phase
       m.countRebuild(cause);
       m.rebuildNeighbours();
@@ -578,7 +576,7 @@ FusedStep World::Impl::fusedStep(double (&stage)[2]) {
   startContacts();
   startReduce();
   int past = 0, bad = 0;
-  bool rebuild = false;
+  RebuildCause cause = RebuildCause::None;
   double t1 = 0.0, t2 = 0.0;
   const double t0 = omp_get_wtime();
   // The walls move as in kickDriftPlace, but first: their motion does not depend on the clumps', and so the
@@ -591,13 +589,13 @@ FusedStep World::Impl::fusedStep(double (&stage)[2]) {
     past += mine;
 #pragma omp barrier
     // Every thread reaches the same answer from the same shared state.
-    const bool rebuild_due = needsRebuild(past);
+    const RebuildCause cause_here = rebuildCause(past);
 #pragma omp master
     {
-      rebuild = rebuild_due;
+      cause = cause_here;
       t1 = omp_get_wtime();
     }
-    if (!rebuild_due) {
+    if (cause_here == RebuildCause::None) {
       split.runShare([&](int b0, int b1) {
         contactUnits(b0, b1);
         return 0;
@@ -609,8 +607,8 @@ FusedStep World::Impl::fusedStep(double (&stage)[2]) {
     }
   }
   stage[0] = t1 - t0;
-  if (rebuild) {
-    clumps_past_skin = past;  // for the rebuild's cause
+  if (cause != RebuildCause::None) {
+    fused_rebuild_cause = cause;
     return FusedStep::RebuildDue;
   }
   nonfinite_clumps = bad;

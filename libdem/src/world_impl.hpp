@@ -400,7 +400,6 @@ struct World::Impl {
   /// past_skin counts the clumps movedPastSkin (-1: not counted, so they are checked here).
   enum class RebuildCause { None, Forced, Clumps, Skin, Walls };
   RebuildCause rebuildCause(int past_skin) const;
-  bool needsRebuild(int past_skin) const { return rebuildCause(past_skin) != RebuildCause::None; }
   void countRebuild(RebuildCause cause);  ///< in StageTimes' rebuild counts
   bool finiteState(int c) const {
     return std::isfinite(pos[c].sum() + vel[c].sum() + ang_mom[c].sum() + orient[c].coeffs().sum());
@@ -417,7 +416,8 @@ struct World::Impl {
   void chooseUnitOrder();  ///< index order or unitsAlongWidestAxis, whichever keeps threads apart (rebuild)
   // Counts made inside the parallel per-clump passes, so the serial checks of a step need no loop of their
   // own (a serial loop over the clumps caps what a second thread gains).
-  int clumps_past_skin = -1;  ///< by the last kickDriftPlace; -1 = not counted
+  int clumps_past_skin = -1;                              ///< by the last kickDriftPlace; -1 = not counted
+  RebuildCause fused_rebuild_cause = RebuildCause::None;  ///< of the last fusedStep that returned RebuildDue
   int nonfinite_clumps = -1;  ///< by the last reduceForces with a kick; -1 = not counted
 
   // broad phase (broad_phase.cpp)
