@@ -199,7 +199,7 @@ void World::Impl::rebuildNeighbours() {
   box_hi = hi;
 
   if (cell_radius <= 0.0 && ns > 0) {
-    std::vector<double> r(sph_rad);
+    std::vector<double> r(sph_rad.begin(), sph_rad.end());
     std::nth_element(r.begin(), r.begin() + ns / 2, r.end());
     cell_radius = std::max(r[static_cast<size_t>(ns / 2)], max_radius / 6.0);
     if (max_radius <= 1.5 * cell_radius) cell_radius = max_radius;

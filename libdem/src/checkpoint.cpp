@@ -259,12 +259,12 @@ void World::loadCheckpoint(std::istream& in) {
   m.time = static_cast<double>(step) * dt;
   m.dissipated_damping = diss_d;
   m.dissipated_friction = diss_f;
-  m.pos = std::move(pos);
-  m.orient = std::move(q);
-  m.vel = std::move(vel);
-  m.ang_mom = std::move(lm);
-  m.force = std::move(f);
-  m.torque = std::move(t);
+  m.pos.assign(pos.begin(), pos.end());
+  m.orient.assign(q.begin(), q.end());
+  m.vel.assign(vel.begin(), vel.end());
+  m.ang_mom.assign(lm.begin(), lm.end());
+  m.force.assign(f.begin(), f.end());
+  m.torque.assign(t.begin(), t.end());
   m.walls = std::move(walls);
   m.wall_contacts = std::move(wall_contacts);
   m.wall_kn = std::move(wall_kn);

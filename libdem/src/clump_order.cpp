@@ -110,8 +110,8 @@ void World::Impl::reorderClumps(const std::vector<int>& order) {
            clump_shape, clump_material, ref_pos, ref_angle, ref_orient, ext_force, ext_torque);
   permute(sph_pos, sphere_from);
   permute(sph_rad, sphere_from);
-  clump_first = std::move(new_first);
-  sph_clump = std::move(new_sph_clump);
+  clump_first.assign(new_first.begin(), new_first.end());
+  sph_clump.assign(new_sph_clump.begin(), new_sph_clump.end());
 
   bool identity = true;
   for (int k = 0; k < nc && identity; ++k) identity = ids[static_cast<size_t>(k)] == k;

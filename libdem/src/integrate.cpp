@@ -269,7 +269,7 @@ void World::Impl::placeMembers(int c, const Rotor& q) {
 }
 
 void World::Impl::kickDriftPlace() {
-  clumps_past_skin = split.run(numUnits(), threads, [&](int u0, int u1) { return kickDriftUnits(u0, u1); });
+  clumps_past_skin = split.run(numUnits(), threads, [&](UnitSpan units) { return kickDriftUnits(units); });
   moveWalls();
 }
 
@@ -277,16 +277,20 @@ void World::Impl::kickDriftPlace() {
 // scene starts moving, spinning and still clumps mix in every stretch of memory that follows space (the
 // storage order), and four-in-a-row lanes then fell back to one clump at a time (measured 5 % of a falling
 // step). A unit never straddles two threads, so the lanes are the same on any number of threads.
-int World::Impl::kickDriftUnits(int u0, int u1) {
+// The clumps of a unit are walked in the span's direction too (UnitSpan says why); each clump's update is its
+// own, and halfAngles gives a clump the same bits in any lane, so the direction changes no result.
+int World::Impl::kickDriftUnits(UnitSpan units) {
   const double half = 0.5 * dt;
   constexpr int N = kDriftLanes;
   int past = 0;
-  for (int u = u0; u < u1; ++u) {
+  for (int k = 0; k < units.size(); ++k) {
+    const int u = units[k];
     const int c0 = unitFirstClump(u), c1 = unitFirstClump(u + 1);
     Rotor q[kClumpUnit];
     int lane[kClumpUnit];
     int lanes = 0;
-    for (int c = c0; c < c1; ++c) {
+    for (int i = 0; i < c1 - c0; ++i) {
+      const int c = walkIndex(units, c0, c1, i);
       kickClump(c, half);
       if (splitsFreeRotation(c)) lane[lanes++] = c;
     }
@@ -299,9 +303,12 @@ int World::Impl::kickDriftUnits(int u0, int u1) {
         drifted[lane[a + k] - c0] = true;
       }
     }
-    for (int c = c0; c < c1; ++c)
-      if (!drifted[c - c0]) q[c - c0] = driftClump(c);  // the rest, and a lane's leftover clumps
-    for (int c = c0; c < c1; ++c) {
+    for (int i = 0; i < c1 - c0; ++i) {  // the rest, and a lane's leftover clumps
+      const int c = walkIndex(units, c0, c1, i);
+      if (!drifted[c - c0]) q[c - c0] = driftClump(c);
+    }
+    for (int i = 0; i < c1 - c0; ++i) {
+      const int c = walkIndex(units, c0, c1, i);
       placeMembers(c, q[c - c0]);
       past += movedPastSkin(c) ? 1 : 0;
     }

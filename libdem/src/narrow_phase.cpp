@@ -381,8 +381,11 @@ void World::Impl::startContacts() {
   block_totals.assign(static_cast<size_t>(numUnits()), BlockTotals{});
 }
 
-void World::Impl::contactUnits(int b0, int b1) {
-  for (int b = b0; b < b1; ++b) {
+// Blocks in the span's direction, the clumps of a block always up: a block's totals are summed in clump
+// order, the same bits on any split.
+void World::Impl::contactUnits(UnitSpan units) {
+  for (int k = 0; k < units.size(); ++k) {
+    const int b = units[k];
     BlockTotals local;
     contact_kernel(*this, unitFirstClump(b), unitFirstClump(b + 1), local);
     block_totals[static_cast<size_t>(b)] = local;
@@ -391,8 +394,8 @@ void World::Impl::contactUnits(int b0, int b1) {
 
 void World::Impl::computeContactForces(StepStats& stats) {
   startContacts();
-  split.run(numUnits(), threads, [&](int b0, int b1) {
-    contactUnits(b0, b1);
+  split.run(numUnits(), threads, [&](UnitSpan units) {
+    contactUnits(units);
     return 0;
   });
   finishContacts(stats);
@@ -464,9 +467,11 @@ void World::Impl::startReduce() {
   if (any_local_damping) clump_loss.assign(static_cast<size_t>(numClumps()), 0.0);
 }
 
-int World::Impl::reduceKickUnits(int u0, int u1, double kick_dt) {
+int World::Impl::reduceKickUnits(UnitSpan units, double kick_dt) {
   int bad = 0;
-  for (int c = unitFirstClump(u0); c < unitFirstClump(u1); ++c) {
+  const int c0 = unitFirstClump(units.begin), c1 = unitFirstClump(units.end);
+  for (int i = 0; i < c1 - c0; ++i) {
+    const int c = walkIndex(units, c0, c1, i);
     reduceClump(c);
     kickClump(c, kick_dt);
     bad += finiteState(c) ? 0 : 1;
@@ -479,7 +484,7 @@ void World::Impl::reduceForces(double kick_dt) {
   startReduce();
   if (kick_dt > 0.0) {
     nonfinite_clumps =
-        split.run(numUnits(), threads, [&](int u0, int u1) { return reduceKickUnits(u0, u1, kick_dt); });
+        split.run(numUnits(), threads, [&](UnitSpan units) { return reduceKickUnits(units, kick_dt); });
   } else {
     parallelFor(nc, threads, [&](int c) { reduceClump(c); });
     nonfinite_clumps = -1;

@@ -345,7 +345,7 @@ void ThreadSplit::plan(int units, int threads) {
   if (share_.size() != nt) share_.assign(nt, 1.0 / threads);
   units_ = units;
   bounds_.assign(nt + 1, 0);
-  busy_.assign(nt, 0.0);
+  busy_.assign(nt, Busy{});
   double acc = 0.0;
   for (size_t t = 0; t + 1 < nt; ++t) {
     acc += share_[t];
@@ -364,14 +364,14 @@ void ThreadSplit::learn() {
   bool measured = true;
   for (size_t t = 0; t < nt; ++t) {
     const int items = bounds_[t + 1] - bounds_[t];
-    measured = measured && items > 0 && busy_[t] > 0.0;
-    if (measured) total_rate += items / busy_[t];
+    measured = measured && items > 0 && busy_[t].seconds > 0.0;
+    if (measured) total_rate += items / busy_[t].seconds;
   }
   if (measured) {
     const double floor = 0.05 / static_cast<double>(nt);
     double sum = 0.0;
     for (size_t t = 0; t < nt; ++t) {
-      const double target = (bounds_[t + 1] - bounds_[t]) / busy_[t] / total_rate;
+      const double target = (bounds_[t + 1] - bounds_[t]) / busy_[t].seconds / total_rate;
       share_[t] = std::max(floor, 0.8 * share_[t] + 0.2 * target);
       sum += share_[t];
     }
@@ -481,9 +481,9 @@ void World::Impl::prepare() {
   // Nor does it age the contact springs or the mastic bonds: their state at t = 0 stays as given, so the
   // first step carries them over one step, not two, and preparing twice at t = 0 is harmless.
   // (Each history is empty when its feature is off, so keeping it costs nothing then.)
-  std::vector<MasticState> keep_bonds = pair_mastic;
-  std::vector<Vec3> keep_shear = pair_shear, keep_wshear = wpair_shear;
-  std::vector<Vec3> keep_roll = pair_roll, keep_wroll = wpair_roll;
+  auto keep_bonds = pair_mastic;
+  auto keep_shear = pair_shear, keep_wshear = wpair_shear;
+  auto keep_roll = pair_roll, keep_wroll = wpair_roll;
   std::vector<double> keep_work;
   for (const auto& w : walls) keep_work.push_back(w.work);
   StepStats unused;
@@ -568,8 +568,9 @@ StepStats World::step() {
 
 // With threads, a step that rebuilds no lists runs its three per-clump stages in one parallel region,
 // with barriers between them, instead of one region each: 1-3 % faster on the 2-core VM (a barrier costs
-// nearly what a fork and join does; RESULTS.md). Each thread takes the same ranges in every stage
-// (ThreadSplit), so the work and its bits are those of the stages run one by one.
+// nearly what a fork and join does; RESULTS.md), and the barriers spin (SpinBarrier). Each thread takes
+// the same ranges in every stage (ThreadSplit), so the work and its bits are those of the stages run one
+// by one.
 FusedStep World::Impl::fusedStep(double (&stage)[2]) {
   if (!split.begin(numUnits(), threads)) return FusedStep::NotRun;
   const double half = 0.5 * dt;
@@ -582,12 +583,22 @@ FusedStep World::Impl::fusedStep(double (&stage)[2]) {
   // The walls move as in kickDriftPlace, but first: their motion does not depend on the clumps', and so the
   // threads need not wait on one of them to move the walls after the drift (a second barrier).
   moveWalls();
+  SpinBarrier barrier(threads);
 #pragma omp parallel num_threads(threads) reduction(+ : bad)
   {
-    const int mine = split.runShare([&](int u0, int u1) { return kickDriftUnits(u0, u1); });
+    // A smaller team than asked for (runShare then deals the ranges round-robin) waits at OpenMP's barrier.
+    const bool full_team = omp_get_num_threads() == threads;
+    auto sync = [&] {
+      if (full_team) {
+        barrier.wait();
+      } else {
+#pragma omp barrier
+      }
+    };
+    const int mine = split.runShare([&](UnitSpan units) { return kickDriftUnits(units); });
 #pragma omp atomic
     past += mine;
-#pragma omp barrier
+    sync();
     // Every thread reaches the same answer from the same shared state.
     const RebuildCause cause_here = rebuildCause(past);
 #pragma omp master
@@ -596,14 +607,14 @@ FusedStep World::Impl::fusedStep(double (&stage)[2]) {
       t1 = omp_get_wtime();
     }
     if (cause_here == RebuildCause::None) {
-      split.runShare([&](int b0, int b1) {
-        contactUnits(b0, b1);
+      split.runShare([&](UnitSpan units) {
+        contactUnits(units);
         return 0;
       });
-#pragma omp barrier
+      sync();
 #pragma omp master
       t2 = omp_get_wtime();
-      bad += split.runShare([&](int u0, int u1) { return reduceKickUnits(u0, u1, half); });
+      bad += split.runShare([&](UnitSpan units) { return reduceKickUnits(units, half); });
     }
   }
   stage[0] = t1 - t0;

@@ -6,9 +6,12 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <new>
+#include <thread>
 #include <vector>
 
 #include <omp.h>
@@ -92,6 +95,39 @@ struct WallForce {
   double half_overlap;
 };
 
+/// Storage for the arrays a step splits among the threads: it starts on a page and fills whole pages.
+/// Hardware prefetchers stop at page boundaries, so a thread streaming to the end of one array does not
+/// fetch the head of the next one in the heap (another thread's first clumps) for ownership; and a unit of
+/// 16 records of 8, 24 or 32 bytes then ends on a cache line, so no two threads write one line. When the
+/// two vCPUs sit on different dies (ping-pong round trip 280-440 ns, against 90-170 ns on one die), each
+/// stolen line costs ~200 ns when its owner next reads it; tests/bench/RESULTS.md, "2026-12-24".
+constexpr std::size_t kStepArrayAlignment = 4096;
+template <class T>
+struct PageAllocator {
+  using value_type = T;
+  PageAllocator() = default;
+  template <class U>
+  PageAllocator(const PageAllocator<U>&) noexcept {}
+  static std::size_t bytes(std::size_t n) {
+    return (n * sizeof(T) + kStepArrayAlignment - 1) / kStepArrayAlignment * kStepArrayAlignment;
+  }
+  T* allocate(std::size_t n) {
+    return static_cast<T*>(::operator new(bytes(n), std::align_val_t(kStepArrayAlignment)));
+  }
+  void deallocate(T* p, std::size_t) noexcept { ::operator delete(p, std::align_val_t(kStepArrayAlignment)); }
+  template <class U>
+  bool operator==(const PageAllocator<U>&) const noexcept {
+    return true;
+  }
+  template <class U>
+  bool operator!=(const PageAllocator<U>&) const noexcept {
+    return false;
+  }
+};
+/// A per-clump, per-sphere or per-pair array of the step (PageAllocator says why).
+template <class T>
+using StepVector = std::vector<T, PageAllocator<T>>;
+
 /// Resizes v to n with little spare capacity: per-pair arrays follow the neighbour count up and down at
 /// every rebuild, and std::vector's doubling would let them hold up to twice the memory they use.
 template <class V>
@@ -137,6 +173,22 @@ struct Rotor {
   double w, x, y, z;
 };
 
+/// Units [begin, end) of the thread split, walked up from begin or down from end - 1. The threads walk
+/// away from the boundaries between their ranges (ThreadSplit::runShare): a prefetcher running ahead of a
+/// thread's stream would otherwise fetch the first lines of the next thread's range, for ownership when the
+/// stream writes, and that thread would find them gone from its cache at every stage.
+struct UnitSpan {
+  int begin = 0, end = 0;
+  bool downward = false;
+  int size() const { return end - begin; }
+  int operator[](int k) const { return downward ? end - 1 - k : begin + k; }  ///< k-th unit walked
+};
+
+/// Index k of the items [first, last) in the order of span: walked down when span is.
+inline int walkIndex(const UnitSpan& span, int first, int last, int k) {
+  return span.downward ? last - 1 - k : first + k;
+}
+
 /// Splits a step's per-clump loops among the threads: thread t takes one contiguous range of clump units
 /// (kClumpUnit clumps each), or of the units in the order set by setOrder (slabs across the scene,
 /// chooseUnitOrder), in the drift, the contact loop (by the clump that owns a pair's first sphere) and the
@@ -147,7 +199,7 @@ struct Rotor {
 /// index writes only its own outputs, so the results do not depend on the split.
 class ThreadSplit {
  public:
-  /// Runs f(u0, u1) over each thread's share of the units [0, units), as runs of consecutive units, and
+  /// Runs f(UnitSpan) over each thread's share of the units [0, units), as runs of consecutive units, and
   /// returns the sum of the results; adds each thread's time to what learn() uses. Serial for one thread or
   /// fewer than four units.
   template <class F>
@@ -170,11 +222,16 @@ class ThreadSplit {
 
  private:
   void plan(int units, int threads);
+  /// Seconds a thread spent in its ranges since the last learn(), one cache line each: both threads add
+  /// to theirs at every stage.
+  struct alignas(64) Busy {
+    double seconds = 0.0;
+  };
   std::vector<int> order_;
   int units_ = -1;
   std::vector<double> share_;  ///< fraction of the units per thread; sums to 1
   std::vector<int> bounds_;    ///< thread t runs [bounds_[t], bounds_[t + 1])
-  std::vector<double> busy_;   ///< seconds thread t spent in its ranges since the last learn()
+  std::vector<Busy> busy_;     ///< per thread
 };
 
 inline bool ThreadSplit::begin(int units, int threads) {
@@ -194,28 +251,64 @@ int ThreadSplit::runShare(F&& f) {
     const double t0 = omp_get_wtime();
     const int p0 = bounds_[static_cast<size_t>(r)], p1 = bounds_[static_cast<size_t>(r) + 1];
     if (!ordered) {
-      total += static_cast<int>(f(p0, p1));
+      // The first half of the threads walk down, the others up: both ends of the arrays and the middle
+      // boundary are walked away from (all boundaries, on two threads).
+      total += static_cast<int>(f(UnitSpan{p0, p1, 2 * r < threads - 1}));
     } else {
       for (int p = p0; p < p1;) {
         int q = p + 1;
         while (q < p1 && order_[static_cast<size_t>(q)] == order_[static_cast<size_t>(q) - 1] + 1) ++q;
-        total += static_cast<int>(f(order_[static_cast<size_t>(p)], order_[static_cast<size_t>(q) - 1] + 1));
+        total += static_cast<int>(
+            f(UnitSpan{order_[static_cast<size_t>(p)], order_[static_cast<size_t>(q) - 1] + 1}));
         p = q;
       }
     }
-    busy_[static_cast<size_t>(r)] += omp_get_wtime() - t0;
+    busy_[static_cast<size_t>(r)].seconds += omp_get_wtime() - t0;
   }
   return total;
 }
 
 template <class F>
 int ThreadSplit::run(int units, int threads, F&& f) {
-  if (!begin(units, threads)) return static_cast<int>(f(0, units));
+  if (!begin(units, threads)) return static_cast<int>(f(UnitSpan{0, units}));
   int total = 0;
 #pragma omp parallel num_threads(threads) reduction(+ : total)
   total += runShare(f);
   return total;
 }
+
+/// A barrier for the threads of one parallel region that spins (then yields) instead of OpenMP's, whose
+/// last thread to arrive makes a futex system call even when nobody sleeps: two such barriers cost
+/// 1.7-1.9 us a step on the CI machine's VM, two of these ~0.1-0.4 us (tests/bench/RESULTS.md,
+/// "2026-12-24"). Used only between stages that take microseconds, so a waiting thread never spins long.
+class SpinBarrier {
+ public:
+  explicit SpinBarrier(int threads) : threads_(threads) {}
+  void wait() {
+    const int generation = generation_.load(std::memory_order_relaxed);
+    if (arrived_.fetch_add(1, std::memory_order_acq_rel) == threads_ - 1) {
+      arrived_.store(0, std::memory_order_relaxed);
+      generation_.store(generation + 1, std::memory_order_release);
+      return;
+    }
+    // More threads than free CPUs would spin against the thread they wait for: yield after a while.
+    for (int spins = 0; generation_.load(std::memory_order_acquire) == generation; ++spins)
+      if (spins < 4096)
+        pause();
+      else
+        std::this_thread::yield();
+  }
+
+ private:
+  static void pause() {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+  }
+  const int threads_;
+  alignas(64) std::atomic<int> arrived_{0};
+  alignas(64) std::atomic<int> generation_{0};
+};
 
 /// What World::Impl::fusedStep did: nothing (serial split), the kick-drift only (a rebuild is due before
 /// the contacts), or the whole step up to the serial tails.
@@ -246,23 +339,23 @@ struct World::Impl {
   std::vector<double> shape_radius;
 
   // ---- per clump (SoA)
-  std::vector<Vec3> pos, vel, ang_mom, omega, force, torque;
-  std::vector<Quat> orient;  ///< principal frame into world
-  std::vector<double> mass, inv_mass;
-  std::vector<Vec3> moments, inv_moments;  ///< principal; inv = 0 for a dropped (degenerate) axis
-  std::vector<std::int8_t> rigid_axis;  ///< drift turns rigidly about L at inv_moments(axis); -1: splitting
-  std::vector<ShapeId> clump_shape;
-  std::vector<MaterialId> clump_material;
-  std::vector<int> clump_first;  ///< first member sphere
+  StepVector<Vec3> pos, vel, ang_mom, omega, force, torque;
+  StepVector<Quat> orient;  ///< principal frame into world
+  StepVector<double> mass, inv_mass;
+  StepVector<Vec3> moments, inv_moments;  ///< principal; inv = 0 for a dropped (degenerate) axis
+  StepVector<std::int8_t> rigid_axis;     ///< drift turns rigidly about L at inv_moments(axis); -1: splitting
+  StepVector<ShapeId> clump_shape;
+  StepVector<MaterialId> clump_material;
+  StepVector<int> clump_first;  ///< first member sphere
   // Copies of the clump's ShapeData::first and max_offset (layoutShapes). A compacted mixture scales every
   // stone on its own, so each clump has a shape of its own, and once the clumps are sorted in space the
   // steps would read shapes[] in random order.
-  std::vector<int> clump_body;              ///< first member in shape_body
-  std::vector<double> clump_reach;          ///< largest distance of a member centre from the centre of mass
-  std::vector<Vec3> ref_pos;                ///< centre at the last neighbour rebuild
-  std::vector<double> ref_angle;            ///< bound on the rotation angle since the last rebuild
-  std::vector<Quat> ref_orient;             ///< orientation at the last neighbour rebuild
-  std::vector<Vec3> ext_force, ext_torque;  ///< empty unless setExternalLoad was used
+  StepVector<int> clump_body;              ///< first member in shape_body
+  StepVector<double> clump_reach;          ///< largest distance of a member centre from the centre of mass
+  StepVector<Vec3> ref_pos;                ///< centre at the last neighbour rebuild
+  StepVector<double> ref_angle;            ///< bound on the rotation angle since the last rebuild
+  StepVector<Quat> ref_orient;             ///< orientation at the last neighbour rebuild
+  StepVector<Vec3> ext_force, ext_torque;  ///< empty unless setExternalLoad was used
 
   // ---- storage order (sortClumps): clumps live in slots, spheres in slots of their clump's range. Ids are
   // the public numbers (addClump order; a sphere's id counts the spheres of the clumps before it in id
@@ -294,9 +387,9 @@ struct World::Impl {
   void placeIdsInSlots(const std::vector<ClumpId>& ids_by_slot);
 
   // ---- per member sphere (SoA)
-  std::vector<Vec3> sph_pos;  ///< world position, refreshed after the drift
-  std::vector<double> sph_rad;
-  std::vector<ClumpId> sph_clump;
+  StepVector<Vec3> sph_pos;  ///< world position, refreshed after the drift
+  StepVector<double> sph_rad;
+  StepVector<ClumpId> sph_clump;
   double min_radius = 0.0, max_radius = 0.0;
 
   // ---- walls
@@ -318,26 +411,26 @@ struct World::Impl {
   bool dirty = true;  ///< neighbour lists must be rebuilt before the next force evaluation
 
   // ---- sphere-sphere neighbour pairs, canonical order: by owner sphere, then by partner index
-  std::vector<int> pair_i, pair_j;
-  std::vector<int> owner_start;  ///< per sphere, start of its owned pairs (size nspheres + 1)
-  std::vector<Vec3> pair_shear;  ///< tangential spring (friction on)
-  std::vector<Vec3> pair_roll;   ///< rolling spring (rolling on)
-  std::vector<std::uint8_t> pair_active;
-  std::vector<PairForce> pair_force;
+  StepVector<int> pair_i, pair_j;
+  StepVector<int> owner_start;  ///< per sphere, start of its owned pairs (size nspheres + 1)
+  StepVector<Vec3> pair_shear;  ///< tangential spring (friction on)
+  StepVector<Vec3> pair_roll;   ///< rolling spring (rolling on)
+  StepVector<std::uint8_t> pair_active;
+  StepVector<PairForce> pair_force;
   /// Per clump, the pairs where its sphere is the partner (pair_j), in pair order.
-  std::vector<int> adj_start;
-  std::vector<int> adj;
+  StepVector<int> adj_start;
+  StepVector<int> adj;
   // mastic only (any_mastic): bond state, and pairs in force (touching or bonded) for the force sums
-  std::vector<MasticState> pair_mastic;
-  std::vector<std::uint8_t> pair_live;
+  StepVector<MasticState> pair_mastic;
+  StepVector<std::uint8_t> pair_live;
 
   // ---- sphere-wall pairs, ordered by sphere then wall
-  std::vector<int> wpair_s, wpair_w;
-  std::vector<int> wall_start;  ///< per sphere (size nspheres + 1)
-  std::vector<Vec3> wpair_shear, wpair_roll;
-  std::vector<std::uint8_t> wpair_active;
-  std::vector<WallForce> wpair_force;
-  std::vector<Vec3> wpair_wall_vel;  ///< wall surface velocity at the contact (wall work)
+  StepVector<int> wpair_s, wpair_w;
+  StepVector<int> wall_start;  ///< per sphere (size nspheres + 1)
+  StepVector<Vec3> wpair_shear, wpair_roll;
+  StepVector<std::uint8_t> wpair_active;
+  StepVector<WallForce> wpair_force;
+  StepVector<Vec3> wpair_wall_vel;  ///< wall surface velocity at the contact (wall work)
 
   // ---- cell list scratch
   double cell_radius = 0.0;  ///< radius the cell size is made for (larger spheres search wider)
@@ -345,7 +438,7 @@ struct World::Impl {
   std::vector<int> sphere_cell;
   std::vector<std::vector<int>> chunk_pairs, chunk_wpairs;  ///< the neighbour scan's buffers, per chunk
   std::vector<int> adj_cursor;
-  std::vector<double> clump_loss;
+  StepVector<double> clump_loss;
 
   // ---- contacts carried over a rebuild (and restored from a checkpoint): active pairs only, canonical
   std::vector<int> old_i, old_j;
@@ -359,7 +452,7 @@ struct World::Impl {
   // ---- book-keeping
   double dissipated_damping = 0.0, dissipated_friction = 0.0;
   double dissipated_mastic = 0.0;  ///< part of dissipated_damping lost in mastic bonds
-  std::vector<BlockTotals> block_totals;
+  StepVector<BlockTotals> block_totals;
   StepStats last_stats;
   StageTimes times;
   Vec3 box_lo = Vec3::Zero(), box_hi = Vec3::Zero();  ///< sphere bounds at the last rebuild
@@ -381,7 +474,7 @@ struct World::Impl {
   void placeMembers(int c);
   void placeMembers(int c, const Rotor& orientation);
   void kickDriftPlace();               ///< first half kick, drift, member-sphere refresh; then the walls move
-  int kickDriftUnits(int u0, int u1);  ///< kickDriftPlace's work on units [u0, u1); returns clumps past skin
+  int kickDriftUnits(UnitSpan units);  ///< kickDriftPlace's work on a span of units; returns clumps past skin
   void updateSpheres();
   /// Clump c may have moved a sphere by half the skin since the rebuild (also true for NaN). A member
   /// sphere at b from the centre has moved by at most |dx| + 2 sin(theta / 2) |b| for a net turn theta;
@@ -434,14 +527,14 @@ struct World::Impl {
   /// the pairs clump c's spheres own and of its wall pairs, which reduceForces completes.
   void computeContactForces(StepStats& stats);
   void startContacts();
-  void contactUnits(int b0, int b1);
+  void contactUnits(UnitSpan units);
   void finishContacts(StepStats& stats);  ///< totals of the blocks, in block order
   using ContactKernel = void (*)(Impl&, int, int, BlockTotals&);
   ContactKernel contact_kernel = nullptr;  ///< chosen by startContacts from what the scene turns on
   void reduceClump(int c);
   void reduceForces(double kick_dt);  ///< per-clump sums (then a kick of kick_dt if > 0), wall totals
   void startReduce();
-  int reduceKickUnits(int u0, int u1, double kick_dt);  ///< returns the clumps left non-finite
+  int reduceKickUnits(UnitSpan units, double kick_dt);  ///< returns the clumps left non-finite
   void finishReduce();                                  ///< local damping losses, wall totals
   /// One step's kick-drift, contacts and force sums in a single parallel region (world.cpp), when the
   /// split runs in parallel and no rebuild falls due; stage gets the seconds of the first two stages.
@@ -464,7 +557,10 @@ struct World::Impl {
 
 /// The sphere that owns a neighbour pair: the larger one, ties the lower slot (broad_phase.cpp).
 inline bool ownsPair(double ri, double rj, int i, int j) { return (ri > rj) | ((ri == rj) & (i < j)); }
-inline bool ownsPair(int i, int j, const std::vector<double>& r) { return ownsPair(r[i], r[j], i, j); }
+template <class Radii>
+bool ownsPair(int i, int j, const Radii& r) {
+  return ownsPair(r[i], r[j], i, j);
+}
 
 inline double harmonicMean(double a, double b) { return (a > 0.0 && b > 0.0) ? 2.0 * a * b / (a + b) : 0.0; }
 

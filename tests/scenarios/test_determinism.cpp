@@ -68,6 +68,15 @@ TEST(Determinism, OneAndTwoThreadsAreBitIdenticalWithAllFeatures) {
   EXPECT_EQ(continueOn(1, state, true, 150), continueOn(2, state, true, 150));
 }
 
+// Threads walk their ranges in opposite directions (the first half down) and wait at spinning barriers;
+// with more threads than this machine's CPUs they yield while they wait.
+TEST(Determinism, ThreeAndFourThreadsMatchOneThread) {
+  const std::string state = denseState(true);
+  const std::uint64_t one = continueOn(1, state, true, 100);
+  EXPECT_EQ(one, continueOn(3, state, true, 100));
+  EXPECT_EQ(one, continueOn(4, state, true, 100));
+}
+
 TEST(Determinism, TwoThreadsFromTheStartMatchOneThread) {
   // Includes neighbour-list building and the first contacts on two threads.
   auto a = makeBoxScene(options(1, false));
