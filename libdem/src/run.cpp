@@ -227,8 +227,18 @@ RunResult runScene(const Scene& scene, const RunOptions& options) {
   };
 
   if (options.progress) options.progress(world.stepCount(), total);
+  // The next step that is checked or written: the steps up to it run in one World::advance (on threads
+  // one parallel region between rebuilds), which stops at a failing step itself.
+  auto nextEvent = [&](std::int64_t now) {
+    auto after = [now](std::int64_t every) { return (now / every + 1) * every; };
+    std::int64_t next = std::min(total, after(check_every));
+    if (any_output) next = std::min(next, after(out.every));
+    if (out.checkpoint_every > 0) next = std::min(next, after(out.checkpoint_every));
+    return next;
+  };
   while (world.stepCount() < total && !result.failed) {
-    const StepStats stats = world.step();
+    const std::int64_t now = world.stepCount();
+    const StepStats stats = world.advance(static_cast<int>(nextEvent(now) - now));
     const std::int64_t n = world.stepCount();
     if (stats.non_finite) {
       fail("step " + std::to_string(n) + ": non-finite value (NaN or infinity) in clump " +
@@ -260,7 +270,7 @@ RunResult runScene(const Scene& scene, const RunOptions& options) {
       saveRunCheckpoint(world, monitor, checkpoint_path);
       result.checkpoint = checkpoint_path;
     }
-    if (options.progress && (n % 8 == 0 || n == total)) options.progress(n, total);
+    if (options.progress) options.progress(n, total);
   }
   result.steps_done = world.stepCount();
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

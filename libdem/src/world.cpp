@@ -518,22 +518,27 @@ void World::Impl::updateMasticCoefficients() {
 }
 
 // The step pipeline. Forces at the start of the step are those of the end of the previous one.
-StepStats World::step() {
+StepStats World::step() { return advance(1); }
+
+StepStats World::advance(int steps) {
   auto& m = *impl_;
-  if (!m.prepared) m.prepare();
-  if (m.sort_pending) m.runPendingSort();
-  StepStats stats;
-  const auto t0 = Clock::now();
-  double fused_times[2] = {0.0, 0.0};  // kick-drift and contacts, when fused
-  const FusedStep fused = m.threads > 1 ? m.fusedStep(fused_times) : FusedStep::NotRun;
-  auto reduce_start = t0;
-  if (fused == FusedStep::Done) {
-    // kick, drift, narrow phase and force sums with the second kick, in one parallel region
-    m.finishContacts(stats);
-    m.finishReduce();
-    m.times.integrate += fused_times[0];
-    m.times.contacts += fused_times[1];
-  } else {
+  StepStats stats = m.last_stats;
+  auto stop = [](const StepStats& s) { return s.non_finite || s.excessive_overlap; };
+  for (int done = 0; done < steps;) {
+    if (!m.prepared) m.prepare();
+    if (m.sort_pending) m.runPendingSort();
+    // Threads: the steps up to the next rebuild in one parallel region; the step that finds a rebuild due
+    // has had its kick and drift there, and goes on below.
+    FusedStep fused = FusedStep::NotRun;
+    double drift_seconds = 0.0;  // of that step
+    if (m.threads > 1) {
+      int ran = 0;
+      fused = m.fusedSteps(steps - done, ran, stats, drift_seconds);
+      done += ran;
+      if (fused == FusedStep::Done || (ran > 0 && stop(stats))) break;
+    }
+    const auto t0 = Clock::now();
+    stats = StepStats{};
     if (fused == FusedStep::NotRun) m.kickDriftPlace();  // kick (dt/2), drift, member spheres; walls move
     const auto t1 = Clock::now();
     const auto cause =
@@ -545,46 +550,57 @@ StepStats World::step() {
     }
     const auto t2 = Clock::now();
     m.computeContactForces(stats);  // narrow phase and contact laws
-    reduce_start = Clock::now();
+    const auto t3 = Clock::now();
     m.reduceForces(0.5 * m.dt);  // forces per clump, then the second kick (dt/2) in the same pass
-    m.times.integrate += seconds(t0, t1);
+    m.finishStep(stats);
+    m.times.integrate += drift_seconds + seconds(t0, t1);
     m.times.broad_phase += seconds(t1, t2);
-    m.times.contacts += seconds(t2, reduce_start);
+    m.times.contacts += seconds(t2, t3);
+    m.times.reduce += seconds(t3, Clock::now());
+    ++done;
+    if (stop(stats)) break;
   }
-  m.updateServos();
-  m.split.learn();
-  ++m.step;
-  m.time = static_cast<double>(m.step) * m.dt;
-  m.checkFinite(stats);
-  const auto t4 = Clock::now();
-  m.times.reduce += fused == FusedStep::Done ? seconds(t0, t4) - fused_times[0] - fused_times[1]
-                                             : seconds(reduce_start, t4);
-  stats.step = m.step;
-  if (stats.bad_clump >= 0) stats.bad_clump = m.idOf(stats.bad_clump);
-  stats.excessive_overlap = stats.max_overlap_ratio > m.def.max_overlap_ratio;
-  m.last_stats = stats;
   return stats;
 }
 
-// With threads, a step that rebuilds no lists runs its three per-clump stages in one parallel region,
-// with barriers between them, instead of one region each: 1-3 % faster on the 2-core VM (a barrier costs
-// nearly what a fork and join does; RESULTS.md), and the barriers spin (SpinBarrier). Each thread takes
-// the same ranges in every stage (ThreadSplit), so the work and its bits are those of the stages run one
-// by one.
-FusedStep World::Impl::fusedStep(double (&stage)[2]) {
-  if (!split.begin(numUnits(), threads)) return FusedStep::NotRun;
+void World::Impl::finishStep(StepStats& stats) {
+  updateServos();
+  split.learn();
+  ++step;
+  time = static_cast<double>(step) * dt;
+  checkFinite(stats);
+  stats.step = step;
+  if (stats.bad_clump >= 0) stats.bad_clump = idOf(stats.bad_clump);
+  stats.excessive_overlap = stats.max_overlap_ratio > def.max_overlap_ratio;
+  last_stats = stats;
+}
+
+// With threads, the steps that rebuild no lists run in one parallel region: per step, the kick-drift, the
+// contacts and the force sums with the second kick, split among the threads with spinning barriers between
+// them (SpinBarrier), and one thread's serial tail (totals, walls, servos, the split's learning). A fork
+// and join per step cost 2.3-4.5 us on the 2-core VM, a barrier 0.1-0.4 us (tests/bench/RESULTS.md,
+// "2026-12-24"). Each thread takes the same ranges in every stage (ThreadSplit), so the work and its bits
+// are those of the stages run one by one.
+FusedStep World::Impl::fusedSteps(int max_steps, int& ran, StepStats& last, double& drift_seconds) {
+  ran = 0;
+  if (max_steps <= 0 || !split.begin(numUnits(), threads)) return FusedStep::NotRun;
   const double half = 0.5 * dt;
-  startContacts();
-  startReduce();
   int past = 0, bad = 0;
   RebuildCause cause = RebuildCause::None;
-  double t1 = 0.0, t2 = 0.0;
-  const double t0 = omp_get_wtime();
-  // The walls move as in kickDriftPlace, but first: their motion does not depend on the clumps', and so the
-  // threads need not wait on one of them to move the walls after the drift (a second barrier).
-  moveWalls();
+  bool go_on = true;
+  double t0 = 0.0, t1 = 0.0, t2 = 0.0;
+  auto beginStep = [&] {
+    startContacts();
+    startReduce();
+    past = bad = 0;
+    t0 = omp_get_wtime();
+    // The walls move as in kickDriftPlace, but first: their motion does not depend on the clumps', and so
+    // the threads need not wait on one of them to move the walls after the drift.
+    moveWalls();
+  };
+  beginStep();
   SpinBarrier barrier(threads);
-#pragma omp parallel num_threads(threads) reduction(+ : bad)
+#pragma omp parallel num_threads(threads)
   {
     // A smaller team than asked for (runShare then deals the ranges round-robin) waits at OpenMP's barrier.
     const bool full_team = omp_get_num_threads() == threads;
@@ -595,18 +611,19 @@ FusedStep World::Impl::fusedStep(double (&stage)[2]) {
 #pragma omp barrier
       }
     };
-    const int mine = split.runShare([&](UnitSpan units) { return kickDriftUnits(units); });
+    for (;;) {
+      const int moved = split.runShare([&](UnitSpan units) { return kickDriftUnits(units); });
 #pragma omp atomic
-    past += mine;
-    sync();
-    // Every thread reaches the same answer from the same shared state.
-    const RebuildCause cause_here = rebuildCause(past);
+      past += moved;
+      sync();
+      // Every thread reaches the same answer from the same shared state.
+      const RebuildCause cause_here = rebuildCause(past);
 #pragma omp master
-    {
-      cause = cause_here;
-      t1 = omp_get_wtime();
-    }
-    if (cause_here == RebuildCause::None) {
+      {
+        cause = cause_here;
+        t1 = omp_get_wtime();
+      }
+      if (cause_here != RebuildCause::None) break;
       split.runShare([&](UnitSpan units) {
         contactUnits(units);
         return 0;
@@ -614,16 +631,34 @@ FusedStep World::Impl::fusedStep(double (&stage)[2]) {
       sync();
 #pragma omp master
       t2 = omp_get_wtime();
-      bad += split.runShare([&](UnitSpan units) { return reduceKickUnits(units, half); });
+      const int left_bad = split.runShare([&](UnitSpan units) { return reduceKickUnits(units, half); });
+#pragma omp atomic
+      bad += left_bad;
+      sync();
+#pragma omp master
+      {
+        StepStats stats;
+        finishContacts(stats);
+        finishReduce();
+        nonfinite_clumps = bad;
+        finishStep(stats);
+        times.integrate += t1 - t0;
+        times.contacts += t2 - t1;
+        times.reduce += omp_get_wtime() - t2;
+        last = stats;
+        ++ran;
+        go_on = ran < max_steps && !stats.non_finite && !stats.excessive_overlap;
+        if (go_on) beginStep();
+      }
+      sync();
+      if (!go_on) break;
     }
   }
-  stage[0] = t1 - t0;
   if (cause != RebuildCause::None) {
     fused_rebuild_cause = cause;
+    drift_seconds = t1 - t0;
     return FusedStep::RebuildDue;
   }
-  nonfinite_clumps = bad;
-  stage[1] = t2 - t1;
   return FusedStep::Done;
 }
 

@@ -310,8 +310,8 @@ class SpinBarrier {
   alignas(64) std::atomic<int> generation_{0};
 };
 
-/// What World::Impl::fusedStep did: nothing (serial split), the kick-drift only (a rebuild is due before
-/// the contacts), or the whole step up to the serial tails.
+/// What World::Impl::fusedSteps did: nothing (serial split), whole steps and then the kick-drift of one
+/// that needs a rebuild before its contacts, or all the steps asked for.
 enum class FusedStep { NotRun, RebuildDue, Done };
 
 /// The automatic Verlet skin (WorldDef::verlet_skin <= 0), in units of the smallest sphere radius: where it
@@ -510,7 +510,7 @@ struct World::Impl {
   // Counts made inside the parallel per-clump passes, so the serial checks of a step need no loop of their
   // own (a serial loop over the clumps caps what a second thread gains).
   int clumps_past_skin = -1;                              ///< by the last kickDriftPlace; -1 = not counted
-  RebuildCause fused_rebuild_cause = RebuildCause::None;  ///< of the last fusedStep that returned RebuildDue
+  RebuildCause fused_rebuild_cause = RebuildCause::None;  ///< of the last fusedSteps that returned RebuildDue
   int nonfinite_clumps = -1;  ///< by the last reduceForces with a kick; -1 = not counted
 
   // broad phase (broad_phase.cpp)
@@ -536,9 +536,12 @@ struct World::Impl {
   void startReduce();
   int reduceKickUnits(UnitSpan units, double kick_dt);  ///< returns the clumps left non-finite
   void finishReduce();                                  ///< local damping losses, wall totals
-  /// One step's kick-drift, contacts and force sums in a single parallel region (world.cpp), when the
-  /// split runs in parallel and no rebuild falls due; stage gets the seconds of the first two stages.
-  FusedStep fusedStep(double (&stage)[2]);
+  /// Up to max_steps whole steps in one parallel region (world.cpp), while the split runs in parallel and
+  /// no rebuild falls due; ran counts them and last gets the last one's stats. RebuildDue: the step after
+  /// them has had its kick-drift (drift_seconds) and needs a rebuild (fused_rebuild_cause).
+  FusedStep fusedSteps(int max_steps, int& ran, StepStats& last, double& drift_seconds);
+  /// The end of every step: servos, the split's learning, the step count, the non-finite check, stats.
+  void finishStep(StepStats& stats);
 
   // walls (walls.cpp)
   void moveWalls();

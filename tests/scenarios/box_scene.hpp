@@ -24,9 +24,10 @@ struct BoxSceneOptions {
   dem::MasticDef mastic;  ///< none by default
   double skin = 0.3e-3;   ///< Verlet skin, m; 0 = libdem's automatic one
   unsigned seed = 42;
-  bool sort_clumps = true;       ///< WorldDef::sort_clumps
-  double radius = 0.0;           ///< > 0: every member sphere has this radius (ties in the pair owners)
-  bool shape_per_clump = false;  ///< each clump gets a scaled copy of its shape, as compacted stones do
+  bool sort_clumps = true;         ///< WorldDef::sort_clumps
+  double radius = 0.0;             ///< > 0: every member sphere has this radius (ties in the pair owners)
+  bool shape_per_clump = false;    ///< each clump gets a scaled copy of its shape, as compacted stones do
+  double max_overlap_ratio = 0.5;  ///< WorldDef::max_overlap_ratio (the converging start exceeds 0.5)
 };
 
 inline dem::World makeBoxScene(const BoxSceneOptions& o) {
@@ -36,6 +37,7 @@ inline dem::World makeBoxScene(const BoxSceneOptions& o) {
   def.threads = o.threads;
   def.verlet_skin = o.skin;
   def.sort_clumps = o.sort_clumps;
+  def.max_overlap_ratio = o.max_overlap_ratio;
   dem::World w(def);
   dem::MaterialDef mat;
   mat.normal_stiffness = 1e5;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <limits>
 #include <sstream>
 
@@ -147,4 +148,97 @@ TEST(Determinism, SlabsAcrossTheSceneOnTwoThreadsMatchOneThread) {
   EXPECT_GT(two.stageTimes().sorted_splits, 0);
   EXPECT_LT(two.stageTimes().sorted_splits, two.stageTimes().rebuilds + 2);
   EXPECT_EQ(one.stageTimes().sorted_splits, 0);  // one thread: nothing to split
+}
+
+// World::advance runs the steps up to the next rebuild in one parallel region on threads; chunks of any
+// length give the trajectory, the rebuilds and the stats of step-by-step stepping.
+TEST(Determinism, AdvanceRunsTheStepsOfStepByStep) {
+  for (const int threads : {1, 2}) {
+    BoxSceneOptions o = options(threads, true);
+    o.max_overlap_ratio = 10.0;  // no step fails, so advance() runs every chunk through
+    auto one_by_one = makeBoxScene(o);
+    auto chunked = makeBoxScene(o);
+    clumpkit::dem::StepStats last, chunk_last;
+    for (int s = 0; s < 700; ++s) last = one_by_one.step();
+    int done = 0;
+    for (int chunk = 1; done < 700; chunk = chunk * 3 + 1) {
+      const int n = std::min(chunk, 700 - done);
+      chunk_last = chunked.advance(n);
+      done += n;
+      EXPECT_EQ(chunked.stepCount(), done);
+    }
+    EXPECT_GT(one_by_one.stageTimes().rebuilds, 2) << "the run must cross rebuilds";
+    EXPECT_EQ(chunked.stageTimes().rebuilds, one_by_one.stageTimes().rebuilds);
+    EXPECT_EQ(stateHash(chunked), stateHash(one_by_one)) << threads << " thread(s)";
+    EXPECT_EQ(chunk_last.step, last.step);
+    EXPECT_EQ(chunk_last.contacts, last.contacts);
+    EXPECT_EQ(chunk_last.max_overlap_ratio, last.max_overlap_ratio);
+    EXPECT_EQ(chunked.advance(0).step, last.step) << "advance(0) runs nothing";
+    EXPECT_EQ(chunked.stepCount(), 700);
+  }
+}
+
+// A failing step ends advance() there, in the steps between rebuilds (one parallel region on threads) and
+// at a rebuild alike: the run loop reports it at the step it happened.
+TEST(Determinism, AdvanceStopsAfterTheFirstFailingStep) {
+  using clumpkit::dem::Vec3;
+  // Pairs of spheres that touch (overlap 0.3 r) and close at 60 m/s: the overlap peaks at ~0.54 r, past the
+  // 0.5 r limit, a few steps in, while each sphere moves ~0.1 mm, inside its half skin (0.15 mm).
+  auto pairs = [](int threads) {
+    clumpkit::dem::WorldDef def;
+    def.threads = threads;
+    def.gravity = Vec3::Zero();
+    def.time_step = 5e-7;
+    def.verlet_skin = 0.3e-3;
+    clumpkit::dem::World w(def);
+    clumpkit::dem::MaterialDef mat;
+    mat.normal_stiffness = 1e5;
+    mat.tangential_stiffness = 5e4;
+    mat.restitution = 1.0;
+    const auto m = w.addMaterial(mat);
+    clumpkit::dem::ClumpShapeDef ball;
+    ball.spheres.push_back({Vec3::Zero(), 1e-3});
+    const auto shape = w.addShape(ball);
+    for (int p = 0; p < 40; ++p)  // 80 clumps: five units, so two threads split them
+      for (const double side : {-1.0, 1.0}) {
+        clumpkit::dem::ClumpDef c;
+        c.shape = shape;
+        c.material = m;
+        c.position = Vec3(side * 0.5 * 1.7e-3, 5e-3 * p, 0);
+        c.velocity = Vec3(-side * 30.0, 0, 0);
+        w.addClump(c);
+      }
+    return w;
+  };
+  for (const int threads : {1, 2}) {
+    auto one_by_one = pairs(threads);
+    auto chunked = pairs(threads);
+    clumpkit::dem::StepStats failed;
+    for (int s = 0; s < 100 && !failed.excessive_overlap; ++s) failed = one_by_one.step();
+    ASSERT_TRUE(failed.excessive_overlap) << "the pairs must overlap past the limit";
+    ASSERT_GT(failed.step, 2) << "a few steps in";
+    ASSERT_FALSE(failed.rebuilt_neighbours) << "between rebuilds";
+    const auto stats = chunked.advance(100);
+    EXPECT_TRUE(stats.excessive_overlap);
+    EXPECT_EQ(stats.step, failed.step) << threads << " thread(s)";
+    EXPECT_EQ(chunked.stepCount(), failed.step);
+    EXPECT_EQ(chunked.stageTimes().rebuilds, one_by_one.stageTimes().rebuilds);
+    EXPECT_EQ(stateHash(chunked), stateHash(one_by_one));
+  }
+  for (const int threads : {1, 2}) {
+    BoxSceneOptions o = options(threads, false);
+    o.max_overlap_ratio = 1.5;  // the converging start stays below (1.1 at most)
+    auto one_by_one = makeBoxScene(o);
+    auto chunked = makeBoxScene(o);
+    // A 500 N load (~1e6 times its weight) drives clump 0 into its neighbours: it fails at a rebuild.
+    for (auto* w : {&one_by_one, &chunked}) w->setExternalLoad(0, Vec3(0, 0, -500.0), Vec3::Zero());
+    clumpkit::dem::StepStats failed;
+    for (int s = 0; s < 100 && !failed.excessive_overlap; ++s) failed = one_by_one.step();
+    ASSERT_TRUE(failed.excessive_overlap);
+    ASSERT_GT(failed.step, 1);
+    const auto stats = chunked.advance(100);
+    EXPECT_TRUE(stats.excessive_overlap);
+    EXPECT_EQ(stats.step, failed.step) << threads << " thread(s)";
+    EXPECT_EQ(stateHash(chunked), stateHash(one_by_one));
+  }
 }

@@ -222,6 +222,11 @@ class World {
 
   /// Advances one step: kick, drift, broad phase, narrow phase, forces, kick. Never throws.
   StepStats step();
+  /// Advances up to `steps` steps, as many step() calls would, bit for bit, and returns the last one's
+  /// stats; stops early after a step with a non-finite value or an excessive overlap. On threads, the steps
+  /// between neighbour-list rebuilds run in one parallel region, without a fork and join each. Never
+  /// throws; `steps` <= 0 runs none and returns the last step's stats.
+  StepStats advance(int steps);
 
   /// The step in use (after "auto" resolution) and the stability estimate it is compared to.
   double timeStep() const;
