@@ -11,3 +11,9 @@ foreach(_src IN LISTS _benches)
   target_compile_definitions(${_name} PRIVATE CLUMPKIT_SHARED_DIR="${CLUMPKIT_SHARED_DIR}")
   clumpkit_target_defaults(${_name})
 endforeach()
+
+# The round trip of a cache line between two CPUs, recorded beside every peer run (peers/run_peers.sh).
+find_package(Threads REQUIRED)
+add_executable(core_latency core_latency.cpp)
+target_link_libraries(core_latency PRIVATE Threads::Threads)
+clumpkit_target_defaults(core_latency)

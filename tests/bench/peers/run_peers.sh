@@ -27,6 +27,9 @@ HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 ROOT=$(cd "$HERE/../../.." && pwd)
 OUT=${OUT:-$ROOT/build/bench/peers}
 CLUMPKIT=${CLUMPKIT:-$ROOT/build/bin/clumpkit}
+# Round trip of a cache line between the first two CPUs (tests/bench/core_latency.cpp), taken before every
+# run: on a VM the host moves the vCPUs between dies, and a 2-thread figure depends on where they sat.
+CORE_LATENCY=${CORE_LATENCY:-$(dirname "$CLUMPKIT")/core_latency}
 MAKE="python3 $HERE/make_scene.py"
 SEED=${SEED:-20261213}
 
@@ -114,8 +117,13 @@ steps_for() { # code variant n (a code's "-" reads as "_": STEPS_clumpkit_auto)
 mkdir -p "$OUT/scenes" "$OUT/beds" "$OUT/runs"
 CSV=$OUT/results.csv
 if [ ! -f "$CSV" ]; then
-  echo "session,date,code,version,variant,clumps,spheres,threads,parallel,steps,rep,loop_s,wall_s,sphere_steps_per_s,peak_rss_mb,contacts_sphere_sphere,contacts_sphere_wall,mass_convention,status,cpu_s,load1,loop_cpu_share,sphere_steps_per_cpu_s" > "$CSV"
+  echo "session,date,code,version,variant,clumps,spheres,threads,parallel,steps,rep,loop_s,wall_s,sphere_steps_per_s,peak_rss_mb,contacts_sphere_sphere,contacts_sphere_wall,mass_convention,status,cpu_s,load1,loop_cpu_share,sphere_steps_per_cpu_s,core_round_trip_ns" > "$CSV"
+elif ! head -1 "$CSV" | grep -q core_round_trip_ns; then
+  sed -i '1s/$/,core_round_trip_ns/' "$CSV"  # a results file from before the column: its rows leave it empty
 fi
+core_round_trip() { # ns, or empty without the probe or a second CPU
+  [ -x "$CORE_LATENCY" ] && [ "$(nproc)" -ge 2 ] && "$CORE_LATENCY" 50000 2> /dev/null || true
+}
 SESSION=$(date +%Y%m%dT%H%M%S)
 
 # ---------------------------------------------------------------------------------------------- scenes
@@ -209,14 +217,15 @@ run_one() { # code variant n threads rep
       parallel="--threads $threads"
       if ! clumpkit_ready; then
         echo "clumpkit: not built ($CLUMPKIT run unavailable)"
-        echo "$SESSION,$(date -Is),clumpkit,,$variant,$n,$spheres,$threads,$parallel,$steps,$rep,,,,,,,$(convention clumpkit),not built,,,," >> "$CSV"
+        echo "$SESSION,$(date -Is),clumpkit,,$variant,$n,$spheres,$threads,$parallel,$steps,$rep,,,,,,,$(convention clumpkit),not built,,,,," >> "$CSV"
         return
       fi
       [ "$PASSIVE" = 1 ] && parallel="$parallel passive"
       cmd=("${timev[@]}" time.0.txt "$CLUMPKIT" run scene.json -o out --threads "$threads")
       ;;
   esac
-  local t0 t1
+  local t0 t1 round_trip
+  round_trip=$(core_round_trip)
   t0=$(date +%s.%N)
   local wait_env=()
   [ "$PASSIVE" = 1 ] && wait_env=(OMP_WAIT_POLICY=passive)
@@ -268,9 +277,9 @@ run_one() { # code variant n threads rep
   local rate="" crate=""
   [ -n "$loop" ] && rate=$(python3 -c "print(f'{$spheres * $steps / $loop:.4g}')")
   [ -n "$rate" ] && [ -n "$share" ] && crate=$(python3 -c "print(f'{$rate / $share:.4g}')")
-  echo "$SESSION,$(date -Is),$code,$(version "$code"),$variant,$n,$spheres,$threads,$parallel,$steps,$rep,$loop,$wall,$rate,$rss,$ss,$sw,$(convention "$code"),$status,$cpu,$load1,$share,$crate" >> "$CSV"
-  printf '%-8s N=%-5s %-9s t=%s steps=%-6s loop %8ss  %9s sphere-steps/s (%s per CPU s, share %s)  %7s MB  contacts %s+%s  load %s  %s\n' \
-    "$variant" "$n" "$code" "$threads" "$steps" "${loop:--}" "${rate:--}" "${crate:--}" "${share:--}" "${rss:--}" "${ss:--}" "${sw:--}" "$load1" "$status" >&2
+  echo "$SESSION,$(date -Is),$code,$(version "$code"),$variant,$n,$spheres,$threads,$parallel,$steps,$rep,$loop,$wall,$rate,$rss,$ss,$sw,$(convention "$code"),$status,$cpu,$load1,$share,$crate,$round_trip" >> "$CSV"
+  printf '%-8s N=%-5s %-9s t=%s steps=%-6s loop %8ss  %9s sphere-steps/s (%s per CPU s, share %s)  %7s MB  contacts %s+%s  load %s  CPU round trip %s ns  %s\n' \
+    "$variant" "$n" "$code" "$threads" "$steps" "${loop:--}" "${rate:--}" "${crate:--}" "${share:--}" "${rss:--}" "${ss:--}" "${sw:--}" "$load1" "${round_trip:--}" "$status" >&2
 }
 
 # ---------------------------------------------------------------------------------------------- table
@@ -278,7 +287,8 @@ print_table() { # [session]: best repetition per (variant, N, code, threads) fro
   echo "Peer benchmark table ($CSV${1:+, session $1}); $(nproc) cores; M = 1e6 sphere-steps/s, best of the"
   echo "repetitions (range in brackets); loop = the code's own step-loop timer; share = CPU time / (loop time x"
   echo "threads); M/CPU s = M / share (the comparable figure when other jobs share the machine); mass = clump"
-  echo "mass convention; load = 1-minute load average at the end of the run"
+  echo "mass convention; load = 1-minute load average at the end of the run; rt = round trip of a cache line"
+  echo "between the first two CPUs just before the run, ns (core_latency: ~90-170 on one die, ~280-440 across)"
   python3 - "$CSV" "${1:-}" << 'EOF'
 import csv, sys
 groups = {}
@@ -290,14 +300,14 @@ for row in csv.DictReader(open(sys.argv[1])):
 conv = {"lammps": "sum", "liggghts": "union", "yade": "sum", "clumpkit": "union", "clumpkit-auto": "union"}
 print(f"{'variant':8} {'N':>5} {'spheres':>7} {'code':13} {'thr':>3} {'steps':>6} {'loop s':>8} {'wall s':>8} "
       f"{'M sph-st/s':>17} {'share':>5} {'M/CPU s':>8} {'peak MB':>8} {'ss+sw contacts':>15} {'mass':5} "
-      f"{'load':>5} {'reps':>4} status")
+      f"{'load':>5} {'rt':>4} {'reps':>4} status")
 for key in sorted(groups, key=lambda k: (k[0] != "falling", k[1], k[2], k[3])):
     rows = groups[key]
     ok = [r for r in rows if r["status"] == "ok" and r["sphere_steps_per_s"]]
     if not ok:
         r = rows[-1]
         print(f"{key[0]:8} {key[1]:>5} {r['spheres']:>7} {key[2]:13} {key[3]:>3} {r['steps']:>6} {'-':>8} {'-':>8} "
-              f"{'-':>17} {'-':>5} {'-':>8} {'-':>8} {'-':>15} {conv.get(key[2], '?'):5} {'-':>5} {len(rows):>4} "
+              f"{'-':>17} {'-':>5} {'-':>8} {'-':>8} {'-':>15} {conv.get(key[2], '?'):5} {'-':>5} {'-':>4} {len(rows):>4} "
               f"{r['status']}")
         continue
     rates = [float(r["sphere_steps_per_s"]) for r in ok]
@@ -309,9 +319,10 @@ for key in sorted(groups, key=lambda k: (k[0] != "falling", k[1], k[2], k[3])):
     crate = b.get("sphere_steps_per_cpu_s") or ""
     crate = f"{float(crate) / 1e6:.2f}" if crate else "-"
     load = b.get("load1") or "-"
+    rt = b.get("core_round_trip_ns") or "-"
     print(f"{key[0]:8} {key[1]:>5} {b['spheres']:>7} {key[2]:13} {key[3]:>3} {b['steps']:>6} "
           f"{float(b['loop_s']):>8.2f} {float(b['wall_s']):>8.2f} {rate:>17} {share:>5} {crate:>8} "
-          f"{b['peak_rss_mb']:>8} {contacts:>15} {conv.get(key[2], '?'):5} {load:>5} {len(rows):>4} ok")
+          f"{b['peak_rss_mb']:>8} {contacts:>15} {conv.get(key[2], '?'):5} {load:>5} {rt:>4} {len(rows):>4} ok")
 EOF
 }
 
