@@ -29,7 +29,8 @@ endfunction()
 
 clumpkit_add_suite(test_clump clump clumpkit::clump)
 clumpkit_add_suite(test_dem dem clumpkit::dem)
-clumpkit_add_suite(test_scenarios scenarios clumpkit::dem clumpkit::clump)
+# test_scenarios calls libdem from inside an OpenMP region (a team smaller than the world asks for).
+clumpkit_add_suite(test_scenarios scenarios clumpkit::dem clumpkit::clump OpenMP::OpenMP_CXX)
 clumpkit_add_suite(test_apps apps clumpkit_app)
 if(TARGET test_apps)
   add_dependencies(test_apps clumpkit)

@@ -276,9 +276,10 @@ void World::Impl::kickDriftPlace() {
 // Clumps that need the splitting are gathered into lanes within each unit, not taken four in a row: while a
 // scene starts moving, spinning and still clumps mix in every stretch of memory that follows space (the
 // storage order), and four-in-a-row lanes then fell back to one clump at a time (measured 5 % of a falling
-// step). A unit never straddles two threads, so the lanes are the same on any number of threads.
-// The clumps of a unit are walked in the span's direction too (UnitSpan says why); each clump's update is its
-// own, and halfAngles gives a clump the same bits in any lane, so the direction changes no result.
+// step). The clumps of a unit are walked in the span's direction (UnitSpan says why), so which clumps share
+// a lane group, and which are left over, depends on the thread that walks the unit; the bits do not: each
+// clump's update is its own, and halfAngles and the single-clump path give a clump the same bits (no fused
+// multiply-adds: the build sets no -march).
 int World::Impl::kickDriftUnits(UnitSpan units) {
   const double half = 0.5 * dt;
   constexpr int N = kDriftLanes;

@@ -581,6 +581,14 @@ void World::Impl::finishStep(StepStats& stats) {
 // and join per step cost 2.3-4.5 us on the 2-core VM, a barrier 0.1-0.4 us (tests/bench/RESULTS.md,
 // "2026-12-24"). Each thread takes the same ranges in every stage (ThreadSplit), so the work and its bits
 // are those of the stages run one by one.
+bool SpinBarrier::passive() {
+  static const bool is_passive = [] {
+    const char* policy = std::getenv("OMP_WAIT_POLICY");
+    return policy != nullptr && (std::string(policy) == "passive" || std::string(policy) == "PASSIVE");
+  }();
+  return is_passive;
+}
+
 FusedStep World::Impl::fusedSteps(int max_steps, int& ran, StepStats& last, double& drift_seconds) {
   ran = 0;
   if (max_steps <= 0 || !split.begin(numUnits(), threads)) return FusedStep::NotRun;
@@ -590,10 +598,10 @@ FusedStep World::Impl::fusedSteps(int max_steps, int& ran, StepStats& last, doub
   bool go_on = true;
   double t0 = 0.0, t1 = 0.0, t2 = 0.0;
   auto beginStep = [&] {
+    t0 = omp_get_wtime();
     startContacts();
     startReduce();
     past = bad = 0;
-    t0 = omp_get_wtime();
     // The walls move as in kickDriftPlace, but first: their motion does not depend on the clumps', and so
     // the threads need not wait on one of them to move the walls after the drift.
     moveWalls();
@@ -611,6 +619,7 @@ FusedStep World::Impl::fusedSteps(int max_steps, int& ran, StepStats& last, doub
 #pragma omp barrier
       }
     };
+    int steps_here = 0;
     for (;;) {
       const int moved = split.runShare([&](UnitSpan units) { return kickDriftUnits(units); });
 #pragma omp atomic
@@ -635,6 +644,8 @@ FusedStep World::Impl::fusedSteps(int max_steps, int& ran, StepStats& last, doub
 #pragma omp atomic
       bad += left_bad;
       sync();
+      // After the last step asked for, the others need not wait for the tail: the region's end does.
+      const bool last_asked = ++steps_here == max_steps;
 #pragma omp master
       {
         StepStats stats;
@@ -650,6 +661,7 @@ FusedStep World::Impl::fusedSteps(int max_steps, int& ran, StepStats& last, doub
         go_on = ran < max_steps && !stats.non_finite && !stats.excessive_overlap;
         if (go_on) beginStep();
       }
+      if (last_asked) break;
       sync();
       if (!go_on) break;
     }

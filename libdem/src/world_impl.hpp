@@ -278,28 +278,35 @@ int ThreadSplit::run(int units, int threads, F&& f) {
 }
 
 /// A barrier for the threads of one parallel region that spins (then yields) instead of OpenMP's, whose
-/// last thread to arrive makes a futex system call even when nobody sleeps: two such barriers cost
-/// 1.7-1.9 us a step on the CI machine's VM, two of these ~0.1-0.4 us (tests/bench/RESULTS.md,
-/// "2026-12-24"). Used only between stages that take microseconds, so a waiting thread never spins long.
+/// last thread to arrive makes a futex system call even when nobody sleeps: two OpenMP barriers cost
+/// 1.7-1.9 us a step on the CI machine's VM, two of these next to nothing (tests/bench/RESULTS.md,
+/// "2026-12-24"). The waits last microseconds (a stage's imbalance, one thread's serial tail), so a waiting
+/// thread spins through 4,096 pauses, then yields; with OMP_WAIT_POLICY=passive it yields at once.
 class SpinBarrier {
  public:
   explicit SpinBarrier(int threads) : threads_(threads) {}
   void wait() {
-    const int generation = generation_.load(std::memory_order_relaxed);
+    const unsigned generation = generation_.load(std::memory_order_relaxed);
     if (arrived_.fetch_add(1, std::memory_order_acq_rel) == threads_ - 1) {
       arrived_.store(0, std::memory_order_relaxed);
-      generation_.store(generation + 1, std::memory_order_release);
+      generation_.store(generation + 1u, std::memory_order_release);
       return;
     }
     // More threads than free CPUs would spin against the thread they wait for: yield after a while.
-    for (int spins = 0; generation_.load(std::memory_order_acquire) == generation; ++spins)
-      if (spins < 4096)
+    int spins = passive() ? kSpins : 0;
+    while (generation_.load(std::memory_order_acquire) == generation) {
+      if (spins < kSpins) {
+        ++spins;
         pause();
-      else
+      } else {
         std::this_thread::yield();
+      }
+    }
   }
 
  private:
+  static constexpr int kSpins = 4096;
+  static bool passive();  ///< OMP_WAIT_POLICY=passive (world.cpp)
   static void pause() {
 #if defined(__x86_64__) || defined(__i386__)
     __builtin_ia32_pause();
@@ -307,11 +314,11 @@ class SpinBarrier {
   }
   const int threads_;
   alignas(64) std::atomic<int> arrived_{0};
-  alignas(64) std::atomic<int> generation_{0};
+  alignas(64) std::atomic<unsigned> generation_{0};
 };
 
-/// What World::Impl::fusedSteps did: nothing (serial split), whole steps and then the kick-drift of one
-/// that needs a rebuild before its contacts, or all the steps asked for.
+/// What World::Impl::fusedSteps did: nothing (serial split); whole steps and then the kick-drift of one
+/// that needs a rebuild before its contacts; or all the steps asked for, or those up to a failing one.
 enum class FusedStep { NotRun, RebuildDue, Done };
 
 /// The automatic Verlet skin (WorldDef::verlet_skin <= 0), in units of the smallest sphere radius: where it

@@ -4,9 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cstdio>
 #include <limits>
 #include <sstream>
+
+#include <omp.h>
 
 #include "scenarios/box_scene.hpp"
 
@@ -39,11 +40,18 @@ std::string denseState(bool extras) {
   return out.str();
 }
 
-std::uint64_t continueOn(int threads, const std::string& state, bool extras, int steps) {
+/// Continues the checkpointed state by `steps` calls of step(), or by one advance(steps) when `at_once`.
+std::uint64_t continueOn(int threads, const std::string& state, bool extras, int steps,
+                         bool at_once = false) {
   auto world = makeBoxScene(options(threads, extras));
   std::stringstream in(state);
   world.loadCheckpoint(in);
-  for (int s = 0; s < steps; ++s) world.step();
+  if (at_once) {
+    world.advance(steps);
+  } else {
+    for (int s = 0; s < steps; ++s) world.step();
+  }
+  EXPECT_EQ(world.stepCount(), 650 + steps);
   return stateHash(world);
 }
 
@@ -74,8 +82,27 @@ TEST(Determinism, OneAndTwoThreadsAreBitIdenticalWithAllFeatures) {
 TEST(Determinism, ThreeAndFourThreadsMatchOneThread) {
   const std::string state = denseState(true);
   const std::uint64_t one = continueOn(1, state, true, 100);
-  EXPECT_EQ(one, continueOn(3, state, true, 100));
-  EXPECT_EQ(one, continueOn(4, state, true, 100));
+  for (const int threads : {2, 3, 4}) {
+    EXPECT_EQ(one, continueOn(threads, state, true, 100)) << threads << " threads, step by step";
+    EXPECT_EQ(one, continueOn(threads, state, true, 100, true)) << threads << " threads, one advance";
+  }
+}
+
+// Called from inside a parallel region with nesting off, a 2-thread world gets a team of one: that thread
+// runs both ranges and waits at OpenMP's barriers instead of the spinning ones.
+TEST(Determinism, ATeamSmallerThanAskedForMatchesOneThread) {
+  const std::string state = denseState(false);
+  const std::uint64_t one = continueOn(1, state, false, 100);
+  const int levels = omp_get_max_active_levels();
+  omp_set_max_active_levels(1);
+  std::uint64_t nested = 0;
+#pragma omp parallel num_threads(2)
+  {
+#pragma omp single
+    nested = continueOn(2, state, false, 100, true);
+  }
+  omp_set_max_active_levels(levels);
+  EXPECT_EQ(nested, one);
 }
 
 TEST(Determinism, TwoThreadsFromTheStartMatchOneThread) {
@@ -236,9 +263,11 @@ TEST(Determinism, AdvanceStopsAfterTheFirstFailingStep) {
     for (int s = 0; s < 100 && !failed.excessive_overlap; ++s) failed = one_by_one.step();
     ASSERT_TRUE(failed.excessive_overlap);
     ASSERT_GT(failed.step, 1);
+    ASSERT_TRUE(failed.rebuilt_neighbours) << "at a rebuild";
     const auto stats = chunked.advance(100);
     EXPECT_TRUE(stats.excessive_overlap);
     EXPECT_EQ(stats.step, failed.step) << threads << " thread(s)";
+    EXPECT_EQ(chunked.stepCount(), failed.step);
     EXPECT_EQ(stateHash(chunked), stateHash(one_by_one));
   }
 }
