@@ -291,7 +291,7 @@ int World::Impl::kickDriftUnits(UnitSpan units) {
     int lane[kClumpUnit];
     int lanes = 0;
     for (int i = 0; i < c1 - c0; ++i) {
-      const int c = walkIndex(units, c0, c1, i);
+      const int c = units.walk(c0, c1, i);
       kickClump(c, half);
       if (splitsFreeRotation(c)) lane[lanes++] = c;
     }
@@ -305,11 +305,11 @@ int World::Impl::kickDriftUnits(UnitSpan units) {
       }
     }
     for (int i = 0; i < c1 - c0; ++i) {  // the rest, and a lane's leftover clumps
-      const int c = walkIndex(units, c0, c1, i);
+      const int c = units.walk(c0, c1, i);
       if (!drifted[c - c0]) q[c - c0] = driftClump(c);
     }
     for (int i = 0; i < c1 - c0; ++i) {
-      const int c = walkIndex(units, c0, c1, i);
+      const int c = units.walk(c0, c1, i);
       placeMembers(c, q[c - c0]);
       past += movedPastSkin(c) ? 1 : 0;
     }

@@ -471,7 +471,7 @@ int World::Impl::reduceKickUnits(UnitSpan units, double kick_dt) {
   int bad = 0;
   const int c0 = unitFirstClump(units.begin), c1 = unitFirstClump(units.end);
   for (int i = 0; i < c1 - c0; ++i) {
-    const int c = walkIndex(units, c0, c1, i);
+    const int c = units.walk(c0, c1, i);
     reduceClump(c);
     kickClump(c, kick_dt);
     bad += finiteState(c) ? 0 : 1;

@@ -523,26 +523,24 @@ StepStats World::step() { return advance(1); }
 StepStats World::advance(int steps) {
   auto& m = *impl_;
   StepStats stats = m.last_stats;
-  auto stop = [](const StepStats& s) { return s.non_finite || s.excessive_overlap; };
   for (int done = 0; done < steps;) {
     if (!m.prepared) m.prepare();
     if (m.sort_pending) m.runPendingSort();
     // Threads: the steps up to the next rebuild in one parallel region; the step that finds a rebuild due
     // has had its kick and drift there, and goes on below.
-    FusedStep fused = FusedStep::NotRun;
-    double drift_seconds = 0.0;  // of that step
+    World::Impl::FusedRun fused;
     if (m.threads > 1) {
-      int ran = 0;
-      fused = m.fusedSteps(steps - done, ran, stats, drift_seconds);
-      done += ran;
-      if (fused == FusedStep::Done || (ran > 0 && stop(stats))) break;
+      fused = m.fusedSteps(steps - done, stats);
+      done += fused.ran;
+      if (fused.outcome == FusedStep::Done || (fused.ran > 0 && endsAdvance(stats))) break;
     }
     const auto t0 = Clock::now();
     stats = StepStats{};
-    if (fused == FusedStep::NotRun) m.kickDriftPlace();  // kick (dt/2), drift, member spheres; walls move
+    // kick (dt/2), drift, member spheres; walls move
+    if (fused.outcome == FusedStep::NotRun) m.kickDriftPlace();
     const auto t1 = Clock::now();
     const auto cause =
-        fused == FusedStep::RebuildDue ? m.fused_rebuild_cause : m.rebuildCause(m.clumps_past_skin);
+        fused.outcome == FusedStep::RebuildDue ? fused.cause : m.rebuildCause(m.clumps_past_skin);
     if (cause != World::Impl::RebuildCause::None) {  // broad phase
       m.countRebuild(cause);
       m.rebuildNeighbours();
@@ -553,12 +551,12 @@ StepStats World::advance(int steps) {
     const auto t3 = Clock::now();
     m.reduceForces(0.5 * m.dt);  // forces per clump, then the second kick (dt/2) in the same pass
     m.finishStep(stats);
-    m.times.integrate += drift_seconds + seconds(t0, t1);
+    m.times.integrate += fused.drift_seconds + seconds(t0, t1);
     m.times.broad_phase += seconds(t1, t2);
     m.times.contacts += seconds(t2, t3);
     m.times.reduce += seconds(t3, Clock::now());
     ++done;
-    if (stop(stats)) break;
+    if (endsAdvance(stats)) break;
   }
   return stats;
 }
@@ -575,12 +573,6 @@ void World::Impl::finishStep(StepStats& stats) {
   last_stats = stats;
 }
 
-// With threads, the steps that rebuild no lists run in one parallel region: per step, the kick-drift, the
-// contacts and the force sums with the second kick, split among the threads with spinning barriers between
-// them (SpinBarrier), and one thread's serial tail (totals, walls, servos, the split's learning). A fork
-// and join per step cost 2.3-4.5 us on the 2-core VM, a barrier 0.1-0.4 us (tests/bench/RESULTS.md,
-// "2026-12-24"). Each thread takes the same ranges in every stage (ThreadSplit), so the work and its bits
-// are those of the stages run one by one.
 bool SpinBarrier::passive() {
   static const bool is_passive = [] {
     const char* policy = std::getenv("OMP_WAIT_POLICY");
@@ -589,9 +581,15 @@ bool SpinBarrier::passive() {
   return is_passive;
 }
 
-FusedStep World::Impl::fusedSteps(int max_steps, int& ran, StepStats& last, double& drift_seconds) {
-  ran = 0;
-  if (max_steps <= 0 || !split.begin(numUnits(), threads)) return FusedStep::NotRun;
+// With threads, the steps that rebuild no lists run in one parallel region: per step, the kick-drift, the
+// contacts and the force sums with the second kick, split among the threads with spinning barriers between
+// them (SpinBarrier), and one thread's serial tail (totals, walls, servos, the split's learning). A fork
+// and join per step cost 2.3-4.5 us on the 2-core VM, a barrier 0.1-0.4 us (tests/bench/RESULTS.md,
+// "2026-12-24"). Each thread takes the same ranges in every stage (ThreadSplit), so the work and its bits
+// are those of the stages run one by one.
+World::Impl::FusedRun World::Impl::fusedSteps(int max_steps, StepStats& last) {
+  FusedRun run;
+  if (max_steps <= 0 || !split.begin(numUnits(), threads)) return run;
   const double half = 0.5 * dt;
   int past = 0, bad = 0;
   RebuildCause cause = RebuildCause::None;
@@ -657,8 +655,8 @@ FusedStep World::Impl::fusedSteps(int max_steps, int& ran, StepStats& last, doub
         times.contacts += t2 - t1;
         times.reduce += omp_get_wtime() - t2;
         last = stats;
-        ++ran;
-        go_on = ran < max_steps && !stats.non_finite && !stats.excessive_overlap;
+        ++run.ran;
+        go_on = run.ran < max_steps && !endsAdvance(stats);
         if (go_on) beginStep();
       }
       if (last_asked) break;
@@ -667,11 +665,13 @@ FusedStep World::Impl::fusedSteps(int max_steps, int& ran, StepStats& last, doub
     }
   }
   if (cause != RebuildCause::None) {
-    fused_rebuild_cause = cause;
-    drift_seconds = t1 - t0;
-    return FusedStep::RebuildDue;
+    run.outcome = FusedStep::RebuildDue;
+    run.cause = cause;
+    run.drift_seconds = t1 - t0;
+  } else {
+    run.outcome = FusedStep::Done;
   }
-  return FusedStep::Done;
+  return run;
 }
 
 double World::timeStep() const {

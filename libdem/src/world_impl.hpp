@@ -181,13 +181,10 @@ struct UnitSpan {
   int begin = 0, end = 0;
   bool downward = false;
   int size() const { return end - begin; }
-  int operator[](int k) const { return downward ? end - 1 - k : begin + k; }  ///< k-th unit walked
+  /// The k-th of the items [first, last) walked in this span's direction (the clumps of a unit, say).
+  int walk(int first, int last, int k) const { return downward ? last - 1 - k : first + k; }
+  int operator[](int k) const { return walk(begin, end, k); }  ///< k-th unit walked
 };
-
-/// Index k of the items [first, last) in the order of span: walked down when span is.
-inline int walkIndex(const UnitSpan& span, int first, int last, int k) {
-  return span.downward ? last - 1 - k : first + k;
-}
 
 /// Splits a step's per-clump loops among the threads: thread t takes one contiguous range of clump units
 /// (kClumpUnit clumps each), or of the units in the order set by setOrder (slabs across the scene,
@@ -316,6 +313,9 @@ class SpinBarrier {
   alignas(64) std::atomic<int> arrived_{0};
   alignas(64) std::atomic<unsigned> generation_{0};
 };
+
+/// World::advance stops after a step with a non-finite value or an excessive overlap.
+inline bool endsAdvance(const StepStats& s) { return s.non_finite || s.excessive_overlap; }
 
 /// What World::Impl::fusedSteps did: nothing (serial split); whole steps and then the kick-drift of one
 /// that needs a rebuild before its contacts; or all the steps asked for, or those up to a failing one.
@@ -516,8 +516,7 @@ struct World::Impl {
   void chooseUnitOrder();  ///< index order or unitsAlongWidestAxis, whichever keeps threads apart (rebuild)
   // Counts made inside the parallel per-clump passes, so the serial checks of a step need no loop of their
   // own (a serial loop over the clumps caps what a second thread gains).
-  int clumps_past_skin = -1;                              ///< by the last kickDriftPlace; -1 = not counted
-  RebuildCause fused_rebuild_cause = RebuildCause::None;  ///< of the last fusedSteps that returned RebuildDue
+  int clumps_past_skin = -1;  ///< by the last kickDriftPlace; -1 = not counted
   int nonfinite_clumps = -1;  ///< by the last reduceForces with a kick; -1 = not counted
 
   // broad phase (broad_phase.cpp)
@@ -543,10 +542,17 @@ struct World::Impl {
   void startReduce();
   int reduceKickUnits(UnitSpan units, double kick_dt);  ///< returns the clumps left non-finite
   void finishReduce();                                  ///< local damping losses, wall totals
+  /// What fusedSteps did: its outcome and the steps it ran whole; after RebuildDue the next step has had
+  /// its kick-drift (drift_seconds) and needs a rebuild for `cause`.
+  struct FusedRun {
+    FusedStep outcome = FusedStep::NotRun;
+    int ran = 0;
+    RebuildCause cause = RebuildCause::None;
+    double drift_seconds = 0.0;
+  };
   /// Up to max_steps whole steps in one parallel region (world.cpp), while the split runs in parallel and
-  /// no rebuild falls due; ran counts them and last gets the last one's stats. RebuildDue: the step after
-  /// them has had its kick-drift (drift_seconds) and needs a rebuild (fused_rebuild_cause).
-  FusedStep fusedSteps(int max_steps, int& ran, StepStats& last, double& drift_seconds);
+  /// no rebuild falls due; last gets the last one's stats.
+  FusedRun fusedSteps(int max_steps, StepStats& last);
   /// The end of every step: servos, the split's learning, the step count, the non-finite check, stats.
   void finishStep(StepStats& stats);
 
