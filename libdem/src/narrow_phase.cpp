@@ -152,44 +152,40 @@ namespace {
 
 /// Mastic bond force on the first body for a surface gap `gap` (< pp.mastic_gap; negative when the
 /// spheres overlap), advancing the bond state by one step. n, vrel, wsum as in resolve(); reff the pair's
-/// effective radius r_i r_j / (r_i + r_j).
+/// effective radius r_i r_j / (r_i + r_j); mshare the smaller of the two clumps' masses divided by the
+/// number of sphere pairs each is listed in (the film's stability bounds).
 CLUMPKIT_PAIR_INLINE Vec3 masticForce(const PairParams& pp, double gap, const Vec3& n, const Vec3& vrel,
-                                      const Vec3& wsum, double reff, double meff, double dt, MasticState& st,
-                                      BlockTotals& tot) {
+                                      const Vec3& wsum, double reff, double mshare, double dt,
+                                      MasticState& st, BlockTotals& tot) {
   const double vn = vrel.dot(n);
   const Vec3 vt = vrel - vn * n;
   const double un = pp.mastic_gap - gap;  // film compression
   if (pp.mastic == MasticModel::Film) {
-    // The film's normal resistance is a Maxwell element: the cushion's spring k = E_f R* in series with
-    // Reynolds squeeze flow between two spheres, c = 6 pi eta R*^2 / (h drainage) (h << R*), so a film under
-    // a steady load drains and a suddenly thickened one pushes at once. Below min_gap the film is taken as
-    // min_gap thick (the filler keeps the stones from closing it). The update is the exact solution of
-    // df/dt = k (du/dt - f / c) for a steady du/dt over the step: stable for any k dt / c.
+    // The film's normal resistance is a Kelvin-Voigt element: the fines-and-binder matrix as an elastic
+    // cushion, k = E_f R*, in parallel with Reynolds squeeze flow between two spheres,
+    // c = 6 pi eta R*^2 / (h drainage) (h << R*). A film under a steady load F gives way at the rate the
+    // squeeze flow allows and holds at F / k: the matrix keeps its room, which a film that drained without
+    // end (a Maxwell element) would not. Below min_gap the film is taken as min_gap thick (the filler keeps
+    // the stones from closing it). The film pushes but does not pull: the total normal force is >= 0.
     const double h = std::max(gap, pp.film_min_gap);
     const double eta = pp.film_viscosity;
-    // A film as thick as a small stone gives a sphere tens of partners, whose springs add up past what the
-    // time step (estimated for one contact per sphere) holds: each pair's spring is capped at a fiftieth
-    // of its reduced mass per step squared, as its drag is below.
-    const double k = std::min(pp.film_modulus * reff, 0.02 * meff / (dt * dt));
-    const double du = un - st.un_kelvin;  // un_kelvin holds the last step's compression
-    st.un_kelvin = un;
-    const double c = 6.0 * kPi * eta * reff * reff / (h * pp.film_drainage);
-    if (c > 0.0) {
-      const double decay = std::exp(-k * dt / c);
-      const double f = st.fn * decay + c * (du / dt) * (1.0 - decay);
-      tot.dissipated_mastic += 0.5 * (st.fn * st.fn - f * f) / k + 0.5 * (st.fn + f) * du;
-      st.fn = f;
-    } else {
-      tot.dissipated_mastic += 0.5 * st.fn * st.fn / k;  // an inviscid film carries nothing
-      st.fn = 0.0;
-    }
-    // Sliding drag (Goldman, Cox and Brenner), capped at a fiftieth of the pair's reduced mass per step:
-    // an explicit dashpot overshoots once c dt exceeds the mass it moves, which for sliding is the clumps'
-    // mass and turning together (a sphere's is 2/7 of its mass), summed over every film a sphere has, and
-    // a film as thick as a small stone gives a sphere tens of partners. Where the cap acts the film stops
-    // the sliding within some tens of steps, as the overdamped film would.
+    // A film as thick as a small stone joins a clump to tens of sphere pairs of tens of neighbours, whose
+    // springs and dashpots add up past what the step (chosen for the stone contacts) holds: each pair's
+    // are capped at a tenth of the clump's mass share (mshare) per step squared and per step, so that all
+    // the films on a clump stay below m / (10 dt^2) and m / (10 dt), with room for the lever of a member
+    // sphere away from the centre.
+    const double k = std::min(pp.film_modulus * reff, 0.1 * mshare / (dt * dt));
+    const double c = std::min(0.1 * mshare / dt, 6.0 * kPi * eta * reff * reff / (h * pp.film_drainage));
+    const double spring = k * std::max(0.0, un);
+    const double fn = std::max(0.0, spring + c * vn);  // vn > 0 while the film is squeezed
+    tot.dissipated_mastic += (fn - spring) * vn * dt;  // the dashpot's share of the work
+    st.fn = fn;
+    // Sliding drag (Goldman, Cox and Brenner), capped at a tenth of the clumps' mass share per step:
+    // an explicit dashpot overshoots once c dt, summed over every film on a clump, exceeds the mass it
+    // moves (for sliding, the clump's mass and turning together: a sphere's is 2/7 of its mass). Where the
+    // cap acts the film stops the sliding within some steps, as the overdamped film would.
     const double cs =
-        std::min(0.02 * meff / dt,
+        std::min(0.1 * mshare / dt,
                  6.0 * kPi * eta * reff * ((8.0 / 15.0) * std::max(0.0, std::log(reff / h)) + 0.9588));
     tot.dissipated_mastic += cs * vt.squaredNorm() * dt;
     // The fines' internal friction: an incremental shear spring of half the cushion's stiffness that slips
@@ -206,7 +202,8 @@ CLUMPKIT_PAIR_INLINE Vec3 masticForce(const PairParams& pp, double gap, const Ve
         st.fs *= limit / f;
       }
     }
-    st.un_dashpot = 0.5 * st.fn * st.fn / k + (pp.film_friction > 0.0 ? st.fs.squaredNorm() / k : 0.0);
+    st.un_dashpot =
+        0.5 * spring * std::max(0.0, un) + (pp.film_friction > 0.0 ? st.fs.squaredNorm() / k : 0.0);
     return -st.fn * n - st.fs - cs * vt;
   }
   carryShear(st.fs, n, wsum, dt);
@@ -238,6 +235,12 @@ CLUMPKIT_PAIR_INLINE Vec3 masticForce(const PairParams& pp, double gap, const Ve
   st.us_kelvin = usk1;
   tot.dissipated_mastic += lost;
   return -f1 * n - fs1;
+}
+
+/// Sphere pairs clump c is listed in, as owner or as partner (at least 1): the film's share of its mass.
+inline double listedPairs(const World::Impl& m, int c) {
+  const int owned = m.owner_start[m.clumpSphereEnd(c)] - m.owner_start[m.clump_first[c]];
+  return static_cast<double>(std::max(1, owned + m.adj_start[c + 1] - m.adj_start[c]));
 }
 
 template <class Law, bool kFriction, bool kRolling, bool kDamping, bool kMastic>
@@ -334,7 +337,8 @@ void contactBlock(World::Impl& m, int c0, int c1, BlockTotals& tot) {
       if constexpr (kMastic) {
         if (pp.mastic != MasticModel::None) {
           c.f += masticForce(pp, -overlap, n, vrel, wi + wj, rad[i] * rad[j] / rsum,
-                             m.mass[ci] * m.mass[cj] / (m.mass[ci] + m.mass[cj]), dt, m.pair_mastic[p], tot);
+                             std::min(m.mass[ci] / listedPairs(m, ci), m.mass[cj] / listedPairs(m, cj)), dt,
+                             m.pair_mastic[p], tot);
           ++tot.bonds;
         }
         m.pair_live[p] = 1;

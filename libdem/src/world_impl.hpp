@@ -81,7 +81,7 @@ struct PairParams {
 /// State of one mastic bond; all zero when the pair is not bonded.
 struct MasticState {
   double fn = 0.0;          ///< Burger's Maxwell spring force (linear: k_n u_n; film: E_f R* u_n), N
-  double un_kelvin = 0.0;   ///< Burger's normal Kelvin displacement (film: last compression), m
+  double un_kelvin = 0.0;   ///< Burger's normal Kelvin displacement, m
   double un_dashpot = 0.0;  ///< Burger's normal Maxwell dashpot displacement, m (film: springs' energy, J)
   Vec3 fs = Vec3::Zero();   ///< shear spring force (Maxwell spring; linear: k_s u_s), N, world frame
   Vec3 us_kelvin = Vec3::Zero();  ///< Burger's shear Kelvin displacement, m, world frame

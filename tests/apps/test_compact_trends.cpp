@@ -3,8 +3,8 @@
 // (Mechanics of Asphalt, ch. 11; Superpave practice): more binder compacts more easily; a more viscous or a
 // stiffer mastic (a colder mix), or stiffer stone contacts, make it harder to compact; cubical stones
 // compact more easily than flat and elongated ones. Each compares %Gmm at N_des, measured on the
-// simulated geometry with the mastic film taking its room. The three mastic trends are disabled: the model
-// does not yet reproduce them, and each says what it measured.
+// simulated geometry with the mastic film taking its room. Two mastic trends are disabled: the model does not
+// yet reproduce them, and each says what it measured.
 #include "compact_support.hpp"
 #include "support.hpp"
 
@@ -27,7 +27,7 @@ namespace fs = std::filesystem;
 /// The medium spheres specimen (about 170 stones in a 50 mm mould) with a mastic film, 6 gyrations.
 json filmMixture() {
   json m = clumpkit::test::mediumMixture();
-  m["mastic"] = {{"model", "film"}, {"viscosity_pa_s", 1000}, {"modulus_kpa", 2500}, {"friction", 0.5}};
+  m["mastic"] = {{"model", "film"}, {"viscosity_pa_s", 1000}, {"modulus_kpa", 10000}, {"friction", 0.5}};
   m["volumetrics"] = {{"gsb", 2.65}, {"binder_percent", 6.0}};
   return m;
 }
@@ -55,8 +55,8 @@ std::pair<json, json> compactBoth(const std::string& name, const std::function<v
 // More binder fills more of the voids, so %Gmm rises at every count; that alone is the mass balance. What
 // the film should add: the richer mix densifies more under the gyrations (its %Gmm gains more from N = 0 to
 // N_des), and the film that holds the mastic is thicker.
-// Disabled: the film model does not yet do this. The lean mix (4 % binder) gained 3.74 %Gmm from the seat to
-// N_des and the rich one (8 %) 3.54. The gyrations do not yet drive the film's densification (CHANGELOG).
+// Disabled: the film model does not yet do this. The lean mix (4 % binder) gained 3.76 %Gmm from the seat to
+// N_des and the rich one (8 %) 3.58: the gyrations hardly densify the film (docs/theory/mastic_film.md).
 TEST(CompactTrends, DISABLED_SlowMoreBinderCompactsMoreEasily) {
   const auto [a, b] = compactBoth(
       "trend_binder", [](json& m) { m["volumetrics"]["binder_percent"] = 4.0; },
@@ -72,8 +72,9 @@ TEST(CompactTrends, DISABLED_SlowMoreBinderCompactsMoreEasily) {
 
 // With a mastic rich enough (40 % of the aggregate below the cut-off) that the stones float in it and the
 // films carry the load.
-// Disabled: the film model does not yet do this. Both reach 99.5 %Gmm at N_des (99.49 at 1e5 Pa s, 99.48 at
-// 100): the films fill the specimen whatever their viscosity, once the sliding drag is at its cap.
+// Disabled: the film model does not yet do this. At N_des the viscous mix (1e5 Pa s) reached 78.55 %Gmm
+// and the fluid one (100 Pa s) 77.95: the viscosity only sets how fast the elastic cushion gives way at the
+// seat, and the gyrations hardly densify the film (docs/theory/mastic_film.md).
 TEST(CompactTrends, DISABLED_SlowMoreViscousMasticCompactsLess) {
   auto rich = [](json& m, double eta) {
     m["gradation"] = {{"sieves_mm", {9.5, 6.3, 4.75, 2.36}}, {"passing_percent", {100, 70, 40, 20}}};
@@ -84,13 +85,12 @@ TEST(CompactTrends, DISABLED_SlowMoreViscousMasticCompactsLess) {
   EXPECT_LT(gmmAtNdes(b), gmmAtNdes(a) - 0.5);
 }
 
-// Disabled: the film model does not yet do this. The stiff film (50 MPa) reached 63.85 %Gmm at N_des and
-// the soft one (0.5 MPa) 62.86: in a mix this lean in mastic, the stone skeleton carries the load.
-TEST(CompactTrends, DISABLED_SlowStifferMasticCompactsLess) {
+// The cushion holds the mastic's room: a stiffer one gives way less under the platen's pressure.
+TEST(CompactTrends, SlowStifferMasticCompactsLess) {
   const auto [a, b] = compactBoth(
       "trend_mastic", [](json& m) { m["mastic"]["modulus_kpa"] = 500; },
       [](json& m) { m["mastic"]["modulus_kpa"] = 50000; });
-  EXPECT_LT(gmmAtNdes(b), gmmAtNdes(a) - 0.5);
+  EXPECT_LT(gmmAtNdes(b), gmmAtNdes(a) - 0.5) << "soft " << gmmAtNdes(a) << ", stiff " << gmmAtNdes(b);
 }
 
 TEST(CompactTrends, SlowStifferStoneContactsCompactLess) {

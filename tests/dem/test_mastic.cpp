@@ -391,28 +391,44 @@ dem::MasticDef film(double modulus, double viscosity, double gap = kGap) {
 
 }  // namespace
 
-// Two spheres pressed together by F through a viscous film drain it as Reynolds' squeeze flow says:
-// F = 6 pi eta R*^2 (-dh/dt) / h, so h(t) = h0 exp(-F t / (6 pi eta R*^2)), after the cushion's elastic
-// give F / (E_f R*) (2e-7 m here). The spheres are light enough to follow the film quasi-statically. With
-// drainage d the film drains d times as fast.
+// Two spheres pressed together by F through a viscous film over a cushion too soft to matter drain it as
+// Reynolds' squeeze flow says: F = 6 pi eta R*^2 (-dh/dt) / h, so h(t) = h0 exp(-F t / (6 pi eta R*^2)).
+// The spheres are light enough to follow the film quasi-statically and heavy enough that the dashpot's cap
+// stays off. With drainage d the film drains d times as fast.
 TEST(FilmMastic, SqueezeFlowDrainsTheFilmExponentially) {
-  const double eta = 10.0, force = 1e-3, dt = 5e-8, reff = 0.5 * kR, modulus = 1e7;
+  const double eta = 10.0, force = 1e-3, dt = 5e-8, reff = 0.5 * kR, modulus = 1.0;
   for (const double drainage : {1.0, 0.5}) {
     dem::MasticDef x = film(modulus, eta);
     x.film_drainage = drainage;
-    Pair rig(x, kGap, dt, 1e-7);
+    Pair rig(x, kGap, dt, 1e-5);
     rig.world.setExternalLoad(0, Vec3(force, 0, 0), Vec3::Zero());
     rig.world.setExternalLoad(1, Vec3(-force, 0, 0), Vec3::Zero());
     const double rate = drainage * force / (6.0 * M_PI * eta * reff * reff);
-    const double give = force / (modulus * reff);
     for (const double t : {0.01, 0.025, 0.05}) {
       while (rig.world.time() < t - 0.5 * dt) rig.world.step();
-      const double expected = (kGap - give) * std::exp(-rate * t);
+      const double expected = kGap * std::exp(-rate * t);
       EXPECT_NEAR(rig.gap(), expected, 5e-3 * expected) << "t = " << t << ", drainage " << drainage;
     }
     EXPECT_EQ(rig.world.step().contacts, 0);
     EXPECT_GT(rig.world.energy().mastic_dissipated, 0.0);
   }
+}
+
+// The cushion holds a steady load: the film gives way while the squeeze flow lets it and stops at
+// F / (E_f R*), where a film that drained without end (a Maxwell element) would close to min_gap. After
+// 25 and 50 relaxation times c / k the compression is F / k within 0.1 %, and it does not creep on.
+TEST(FilmMastic, CushionHoldsASteadyLoad) {
+  const double eta = 10.0, force = 1e-3, dt = 5e-8, reff = 0.5 * kR, modulus = 1e6;
+  Pair rig(film(modulus, eta), kGap, dt, 1e-5);
+  rig.world.setExternalLoad(0, Vec3(force, 0, 0), Vec3::Zero());
+  rig.world.setExternalLoad(1, Vec3(-force, 0, 0), Vec3::Zero());
+  const double give = force / (modulus * reff);
+  const double tau = 6.0 * M_PI * eta * reff * reff / ((kGap - give) * modulus * reff);
+  for (const double t : {25.0 * tau, 50.0 * tau}) {
+    while (rig.world.time() < t) rig.world.step();
+    EXPECT_NEAR(kGap - rig.gap(), give, 1e-3 * give) << "t = " << t;
+  }
+  EXPECT_EQ(rig.world.step().contacts, 0);
 }
 
 // A film held at a fixed thickness h by its cushion (normal load / (E_f R*)) slides under a tangential load
@@ -423,11 +439,11 @@ TEST(FilmMastic, SlidingDragMatchesGoldmanCoxBrenner) {
   const double eta = 10.0, modulus = 1e4, reff = 0.5 * kR, dt = 1e-7;
   const double fn = 1e-3, fs = 1e-3;
   const double h = kGap - fn / (modulus * reff);
-  Pair rig(film(modulus, eta), h, dt, 1e-5);  // heavy enough that the drag's cap (m* / (50 dt)) stays off
+  Pair rig(film(modulus, eta), h, dt, 1e-5);  // heavy enough that the drag's cap (m_s / (10 dt)) stays off
   rig.world.setExternalLoad(0, Vec3(fn, -fs, 0), Vec3::Zero());
   rig.world.setExternalLoad(1, Vec3(-fn, fs, 0), Vec3::Zero());
   while (rig.world.time() < 1e-3) rig.world.step();
-  // The cushion's dashpot lets the film drain slowly under the normal load (2 % here): take h as it is.
+  // The cushion holds the normal load at h; the speed is read at the film's thickness as it is.
   const double now = rig.gap();
   EXPECT_NEAR(now, h, 0.05 * h);
   const double cs = 6.0 * M_PI * eta * reff * ((8.0 / 15.0) * std::log(reff / now) + 0.9588);
@@ -473,14 +489,13 @@ TEST(FilmMastic, FrictionHoldsBelowTheLimitAndSlidesAbove) {
     dem::MasticDef x = film(modulus, eta);
     x.film_friction = mu;
     *h = kGap - fn / (modulus * reff);
-    auto rig = std::make_unique<Pair>(x, *h, dt, 1e-6);  // the drag's cap (m* / (50 dt)) stays off
+    auto rig = std::make_unique<Pair>(x, *h, dt, 1e-6);  // the drag's cap (m_s / (10 dt)) stays off
     rig->world.setExternalLoad(0, Vec3(fn, -fs, 0), Vec3::Zero());
     rig->world.setExternalLoad(1, Vec3(-fn, fs, 0), Vec3::Zero());
     return rig;
   };
   {
-    // Stiff and viscous: c_s / k_s = 0.08 ms, and the film drains 1 % in the 1 ms (the approach tilts the
-    // spring by the drained distance times the shift over d, 0.2 % of the shift).
+    // Stiff and viscous: c_s / k_s = 0.08 ms, well inside the 1 ms.
     const double modulus = 1e7, fs = 0.4 * mu * fn;
     double h = 0.0;
     auto rig = rig_for(modulus, 20.0, fs, &h);
@@ -496,7 +511,7 @@ TEST(FilmMastic, FrictionHoldsBelowTheLimitAndSlidesAbove) {
     auto rig = rig_for(modulus, eta, fs, &h);
     EXPECT_GT(h, 0.0);
     while (rig->world.time() < 5e-4) rig->world.step();
-    const double now = rig->gap();  // drained a little under the normal load
+    const double now = rig->gap();
     const double cs = 6.0 * M_PI * eta * reff * ((8.0 / 15.0) * std::log(reff / now) + 0.9588);
     const Vec3 d = (rig->world.position(1) - rig->world.position(0)).normalized();
     const Vec3 v = rig->world.velocity(1) - rig->world.velocity(0);
@@ -504,10 +519,11 @@ TEST(FilmMastic, FrictionHoldsBelowTheLimitAndSlidesAbove) {
   }
 }
 
-// The hard case for an explicit dashpot: a small stone held in films on all six sides by large ones, with a
-// viscosity whose drag would be some 10^3 times the small stone's mass per step. Capped, the drag damps the
-// stone's spin and rattle instead of overshooting: the mechanical energy only falls, and the motion dies.
-TEST(FilmMastic, StiffDragOnEverySideStaysStable) {
+namespace {
+
+/// A small spinning stone (one sphere of 1.5 mm) caged by six copies of `cage` (mass 1e3 kg: they stay put)
+/// at `distance` from it along the axes, all of one material with the given film.
+dem::World cagedStone(const dem::MasticDef& mastic, dem::ClumpShapeDef cage, double distance) {
   dem::WorldDef def;
   def.gravity = Vec3::Zero();
   def.time_step = 1e-6;
@@ -515,14 +531,13 @@ TEST(FilmMastic, StiffDragOnEverySideStaysStable) {
   dem::MaterialDef m;
   m.normal_stiffness = 1e5;
   m.tangential_stiffness = 5e4;
-  m.mastic = film(1e6, 1e5, 2.1e-4);  // the films just touch: next to nothing stored at the start
+  m.mastic = mastic;
   world.addMaterial(m);
-  dem::ClumpShapeDef small, large;
+  dem::ClumpShapeDef small;
   small.spheres.push_back({Vec3::Zero(), 1.5e-3});
-  large.spheres.push_back({Vec3::Zero(), 3e-3});
-  large.mass = 1e3;  // a cage that stays put
-  large.inertia = dem::Mat3::Identity() * 1e3;
-  const dem::ShapeId s = world.addShape(small), l = world.addShape(large);
+  cage.mass = 1e3;
+  cage.inertia = dem::Mat3::Identity() * 1e3;
+  const dem::ShapeId s = world.addShape(small), l = world.addShape(cage);
   dem::ClumpDef c;
   c.shape = s;
   c.velocity = Vec3(0.05, -0.03, 0.02);
@@ -531,14 +546,26 @@ TEST(FilmMastic, StiffDragOnEverySideStaysStable) {
   c.shape = l;
   c.velocity = Vec3::Zero();
   c.angular_velocity = Vec3::Zero();
-  // Surface gap 0.2 mm; the large stones stand 0.65 mm apart, beyond each other's film.
-  const double reach = 1.5e-3 + 3e-3 + 2e-4;
   for (int axis = 0; axis < 3; ++axis)
     for (const double sign : {-1.0, 1.0}) {
       c.position = Vec3::Zero();
-      c.position[axis] = sign * reach;
+      c.position[axis] = sign * distance;
       world.addClump(c);
     }
+  return world;
+}
+
+}  // namespace
+
+// The hard case for an explicit dashpot: a small stone held in films on all six sides by large ones, with a
+// viscosity whose drag would be some 10^3 times the small stone's mass per step. Capped, the drag damps the
+// stone's spin and rattle instead of overshooting: the mechanical energy only falls, and the motion dies.
+TEST(FilmMastic, StiffDragOnEverySideStaysStable) {
+  dem::ClumpShapeDef large;
+  large.spheres.push_back({Vec3::Zero(), 3e-3});
+  // The films just touch (next to nothing stored at the start): surface gap 0.2 mm; the large stones stand
+  // 0.65 mm apart, beyond each other's film.
+  dem::World world = cagedStone(film(1e6, 1e5, 2.1e-4), large, 1.5e-3 + 3e-3 + 2e-4);
   double last = INFINITY;
   for (int k = 0; k < 20; ++k) {
     world.advance(500);
@@ -551,4 +578,28 @@ TEST(FilmMastic, StiffDragOnEverySideStaysStable) {
   EXPECT_EQ(world.step().mastic_bonds, 6);
   const dem::EnergyReport e = world.energy();
   EXPECT_LT(e.kinetic_translational + e.kinetic_rotational, 1e-3 * 0.5 * world.mass(0) * 0.05 * 0.05);
+}
+
+// The harder case: a film as thick as the stones joins a small stone to every member sphere of six
+// eight-sphere clumps around it (48 sphere pairs), with a cushion and a viscosity far stiffer than one step
+// holds. Each pair's constants are capped by the small stone's share of its mass (its mass over the pairs it
+// is listed in), so the films together stay stable; capped by its whole mass instead, the 48 pairs add up
+// past the step and the stone's energy grows without bound.
+TEST(FilmMastic, ThickFilmsOnManySpheresStayStable) {
+  dem::ClumpShapeDef block;
+  for (const double x : {-7.5e-4, 7.5e-4})
+    for (const double y : {-7.5e-4, 7.5e-4})
+      for (const double z : {-7.5e-4, 7.5e-4}) block.spheres.push_back({Vec3(x, y, z), 1.5e-3});
+  // The near spheres' surfaces 1.75 mm from the small stone's, inside the 3 mm film.
+  dem::World world = cagedStone(film(1e9, 1e5, 3e-3), block, 5.5e-3);
+  world.step();
+  const double first = world.energy().total();
+  for (int k = 0; k < 20; ++k) {
+    world.advance(500);
+    const double mechanical = world.energy().total();
+    ASSERT_TRUE(std::isfinite(mechanical));
+    ASSERT_LT(mechanical, 2.0 * first) << "after " << (k + 1) * 500 << " steps";
+  }
+  EXPECT_LT(world.position(0).norm(), 1e-3);  // still in its cage
+  EXPECT_LT(world.velocity(0).norm(), 0.05);
 }

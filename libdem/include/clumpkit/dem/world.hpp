@@ -42,16 +42,17 @@ enum class ContactLaw { Linear, Hertz };
 ///   Burgers: Maxwell (K_m, C_m) in series with Kelvin (K_k || C_k), separately in normal and shear;
 ///            creep under a constant force F: u(t) = F [1/K_m + t/C_m + (1 - exp(-K_k t/C_k))/K_k].
 ///   Film:    a viscous film of mastic coating both stones (`gap` = the two coats together), sized by
-///            the sphere pair's effective radius R* = r_i r_j / (r_i + r_j). Normal: a Maxwell element, the
-///            cushion's spring E_f R* in series with Reynolds squeeze flow 6 pi eta R*^2 / (h drainage), so
-///            a film under a steady load F drains as dh/dt = -F h drainage / (6 pi eta R*^2); shear: the
-///            sliding drag 6 pi eta R* (8/15 ln(R* / h) + 0.9588) v_s (Goldman, Cox and Brenner 1967) and,
-///            with film_friction mu_f > 0, the fines' friction: an incremental shear spring
-///            k_s = E_f R* / 2 (carried like the stones' friction spring) slipping at mu_f times the
-///            cushion's force. h = max(g, min_gap) is the film left between the stones. The sliding drag
-///            is capped at a fiftieth of the pair's reduced mass per time step, and the cushion's spring at a
-///            fiftieth of it per step squared, where an explicit step would overshoot with tens of films on a
-///            sphere.
+///            the sphere pair's effective radius R* = r_i r_j / (r_i + r_j). Normal: a Kelvin-Voigt element,
+///            the cushion's spring E_f R* in parallel with Reynolds squeeze flow 6 pi eta R*^2 / (h
+///            drainage), force max(0, E_f R* (gap - g) + c v_n): a film under a steady load F gives way as
+///            the squeeze flow allows and holds at F / (E_f R*); shear: the sliding drag 6 pi eta R* (8/15
+///            ln(R* / h) + 0.9588) v_s (Goldman, Cox and Brenner 1967) and, with film_friction mu_f > 0, the
+///            fines' friction: an incremental shear spring k_s = E_f R* / 2 (carried like the stones'
+///            friction spring) slipping at mu_f times the cushion's force. h = max(g, min_gap) is the film
+///            left between the stones. For stability with tens of films on a clump, each pair's drag is
+///            capped at m_s / (10 dt) and its spring at m_s / (10 dt^2), m_s the smaller of the two clumps'
+///            mass divided by the sphere pairs it is listed in, so that a clump's films together stay within
+///            what an explicit step holds.
 /// Constants of Linear and Burgers are per member-sphere pair (N/m, N s/m), like the linear stone law;
 /// Film's are material properties (Pa, Pa s). Two materials bond when both have a mastic model (the same
 /// one); constants mix as harmonic means, the gap and min_gap as the mean.
