@@ -409,6 +409,7 @@ void World::Impl::rebuildNeighbours() {
   resizeTight(adj, static_cast<size_t>(adj_start[nc]));
   adj_cursor.assign(adj_start.begin(), adj_start.end() - 1);
   for (int p = 0; p < np; ++p) adj[static_cast<size_t>(adj_cursor[sph_clump[pair_j[p]]]++)] = p;
+  if (any_film) assignTight(film_pairs, static_cast<size_t>(nc), 0);  // counted at every step
 
   resizeTight(ref_orient, static_cast<size_t>(nc));
   for (int c = 0; c < nc; ++c) {

@@ -153,7 +153,7 @@ namespace {
 /// Mastic bond force on the first body for a surface gap `gap` (< pp.mastic_gap; negative when the
 /// spheres overlap), advancing the bond state by one step. n, vrel, wsum as in resolve(); reff the pair's
 /// effective radius r_i r_j / (r_i + r_j); mshare the smaller of the two clumps' masses divided by the
-/// number of sphere pairs each is listed in (the film's stability bounds).
+/// number of its sphere pairs within a film's reach (the film's stability bounds).
 CLUMPKIT_PAIR_INLINE Vec3 masticForce(const PairParams& pp, double gap, const Vec3& n, const Vec3& vrel,
                                       const Vec3& wsum, double reff, double mshare, double dt,
                                       MasticState& st, BlockTotals& tot) {
@@ -188,10 +188,16 @@ CLUMPKIT_PAIR_INLINE Vec3 masticForce(const PairParams& pp, double gap, const Ve
         std::min(0.1 * mshare / dt,
                  6.0 * kPi * eta * reff * ((8.0 / 15.0) * std::max(0.0, std::log(reff / h)) + 0.9588));
     tot.dissipated_mastic += cs * vt.squaredNorm() * dt;
-    // The fines' internal friction: an incremental shear spring of half the cushion's stiffness that slips
-    // at film_friction times the cushion's force, with history like the stones' friction spring.
+    // The fines' internal friction: an incremental shear spring, with history like the stones' friction
+    // spring, that slips at film_friction times the film's normal force. It mobilises that force within
+    // min_gap of shear (the filler's size), or at half the cushion's stiffness where that is stiffer: a
+    // spring as soft as the cushion would hold the whole shear of a gyration elastically, since the
+    // cushion's compression is a good part of a thick film.
+    const double ks = pp.film_friction > 0.0
+                          ? std::min(std::max(0.5 * k, pp.film_friction * st.fn / pp.film_min_gap),
+                                     0.1 * mshare / (dt * dt))
+                          : 0.0;
     if (pp.film_friction > 0.0) {
-      const double ks = 0.5 * k;
       carryShear(st.fs, n, wsum, dt);
       st.fs += (ks * dt) * vt;
       const double limit = pp.film_friction * std::max(0.0, st.fn);
@@ -202,8 +208,7 @@ CLUMPKIT_PAIR_INLINE Vec3 masticForce(const PairParams& pp, double gap, const Ve
         st.fs *= limit / f;
       }
     }
-    st.un_dashpot =
-        0.5 * spring * std::max(0.0, un) + (pp.film_friction > 0.0 ? st.fs.squaredNorm() / k : 0.0);
+    st.un_dashpot = 0.5 * spring * std::max(0.0, un) + (ks > 0.0 ? 0.5 * st.fs.squaredNorm() / ks : 0.0);
     return -st.fn * n - st.fs - cs * vt;
   }
   carryShear(st.fs, n, wsum, dt);
@@ -237,10 +242,9 @@ CLUMPKIT_PAIR_INLINE Vec3 masticForce(const PairParams& pp, double gap, const Ve
   return -f1 * n - fs1;
 }
 
-/// Sphere pairs clump c is listed in, as owner or as partner (at least 1): the film's share of its mass.
-inline double listedPairs(const World::Impl& m, int c) {
-  const int owned = m.owner_start[m.clumpSphereEnd(c)] - m.owner_start[m.clump_first[c]];
-  return static_cast<double>(std::max(1, owned + m.adj_start[c + 1] - m.adj_start[c]));
+/// Clump c's mass over its sphere pairs within a film's reach (at least 1): the film's share of its mass.
+inline double filmShare(const World::Impl& m, int c) {
+  return m.mass[c] / static_cast<double>(std::max(1, m.film_pairs[c]));
 }
 
 template <class Law, bool kFriction, bool kRolling, bool kDamping, bool kMastic>
@@ -336,9 +340,10 @@ void contactBlock(World::Impl& m, int c0, int c1, BlockTotals& tot) {
       }
       if constexpr (kMastic) {
         if (pp.mastic != MasticModel::None) {
-          c.f += masticForce(pp, -overlap, n, vrel, wi + wj, rad[i] * rad[j] / rsum,
-                             std::min(m.mass[ci] / listedPairs(m, ci), m.mass[cj] / listedPairs(m, cj)), dt,
-                             m.pair_mastic[p], tot);
+          c.f +=
+              masticForce(pp, -overlap, n, vrel, wi + wj, rad[i] * rad[j] / rsum,
+                          pp.mastic == MasticModel::Film ? std::min(filmShare(m, ci), filmShare(m, cj)) : 0.0,
+                          dt, m.pair_mastic[p], tot);
           ++tot.bonds;
         }
         m.pair_live[p] = 1;
@@ -450,8 +455,36 @@ void World::Impl::contactUnits(UnitSpan units) {
   }
 }
 
+void World::Impl::countFilmUnits(UnitSpan units) {
+  const Vec3* __restrict pos = sph_pos.data();
+  const double* __restrict rad = sph_rad.data();
+  const int nmat = static_cast<int>(materials.size());
+  auto inReach = [&](int i, int j) {
+    const PairParams& pp = pair_params[clump_material[sph_clump[i]] * nmat + clump_material[sph_clump[j]]];
+    if (pp.mastic != MasticModel::Film) return 0;
+    const double reach = rad[i] + rad[j] + pp.mastic_gap;
+    return (pos[j] - pos[i]).squaredNorm() < reach * reach ? 1 : 0;
+  };
+  for (int k = 0; k < units.size(); ++k) {
+    const int b = units[k];
+    for (int c = unitFirstClump(b); c < unitFirstClump(b + 1); ++c) {
+      int n = 0;
+      for (int p = owner_start[clump_first[c]]; p < owner_start[clumpSphereEnd(c)]; ++p)
+        n += inReach(pair_i[p], pair_j[p]);
+      for (int q = adj_start[c]; q < adj_start[c + 1]; ++q) n += inReach(pair_i[adj[q]], pair_j[adj[q]]);
+      film_pairs[c] = n;
+    }
+  }
+}
+
 void World::Impl::computeContactForces(StepStats& stats) {
   startContacts();
+  if (any_film) {
+    split.run(numUnits(), threads, [&](UnitSpan units) {
+      countFilmUnits(units);
+      return 0;
+    });
+  }
   split.run(numUnits(), threads, [&](UnitSpan units) {
     contactUnits(units);
     return 0;

@@ -402,7 +402,7 @@ void ThreadSplit::learn() {
 void World::Impl::mixMaterials() {
   const size_t nm = materials.size();
   pair_params.assign(nm * nm, PairParams{});
-  any_friction = any_rolling = any_damping = any_local_damping = any_mastic = false;
+  any_friction = any_rolling = any_damping = any_local_damping = any_mastic = any_film = false;
   mastic_range = 0.0;
   any_hertz = !materials.empty() && materials.front().contact == ContactLaw::Hertz;
   for (size_t a = 0; a < nm; ++a) {
@@ -451,6 +451,7 @@ void World::Impl::mixMaterials() {
         p.film_friction = std::min(x.film_friction, y.film_friction);
         p.film_drainage = std::min(x.film_drainage, y.film_drainage);
         any_mastic = true;
+        any_film = any_film || p.mastic == MasticModel::Film;
         mastic_range = std::max(mastic_range, p.mastic_gap);
       }
       pair_params[a * nm + b] = p;
@@ -657,6 +658,13 @@ World::Impl::FusedRun World::Impl::fusedSteps(int max_steps, StepStats& last) {
         t1 = omp_get_wtime();
       }
       if (cause_here != RebuildCause::None) break;
+      if (any_film) {
+        split.runShare([&](UnitSpan units) {
+          countFilmUnits(units);
+          return 0;
+        });
+        sync();
+      }
       split.runShare([&](UnitSpan units) {
         contactUnits(units);
         return 0;
@@ -900,8 +908,8 @@ std::size_t World::memoryBytes() const {
   total += bytes(m.pair_active) + bytes(m.pair_force) + bytes(m.adj_start) + bytes(m.adj);
   total += bytes(m.wpair_s) + bytes(m.wpair_w) + bytes(m.wall_start) + bytes(m.wpair_shear) +
            bytes(m.wpair_roll) + bytes(m.wpair_active) + bytes(m.wpair_force) + bytes(m.wpair_wall_vel);
-  total +=
-      bytes(m.pair_mastic) + bytes(m.pair_live) + bytes(m.old_bi) + bytes(m.old_bj) + bytes(m.old_bstate);
+  total += bytes(m.pair_mastic) + bytes(m.pair_live) + bytes(m.film_pairs) + bytes(m.old_bi) +
+           bytes(m.old_bj) + bytes(m.old_bstate);
   total += bytes(m.cell_start) + bytes(m.cell_items) + bytes(m.sphere_cell) + bytes(m.block_totals);
   for (const auto& v : m.chunk_pairs) total += bytes(v);
   for (const auto& v : m.chunk_wpairs) total += bytes(v);

@@ -80,7 +80,7 @@ struct PairParams {
 
 /// State of one mastic bond; all zero when the pair is not bonded.
 struct MasticState {
-  double fn = 0.0;          ///< Burger's Maxwell spring force (linear: k_n u_n; film: E_f R* u_n), N
+  double fn = 0.0;          ///< Burger's Maxwell spring force (linear: k_n u_n; film: the normal force), N
   double un_kelvin = 0.0;   ///< Burger's normal Kelvin displacement, m
   double un_dashpot = 0.0;  ///< Burger's normal Maxwell dashpot displacement, m (film: springs' energy, J)
   Vec3 fs = Vec3::Zero();   ///< shear spring force (Maxwell spring; linear: k_s u_s), N, world frame
@@ -416,6 +416,7 @@ struct World::Impl {
   bool any_friction = false, any_rolling = false, any_damping = false, any_hertz = false;
   bool any_local_damping = false;
   bool any_mastic = false;    ///< some material pair bonds through mastic
+  bool any_film = false;      ///< some material pair bonds through a mastic film (MasticModel::Film)
   double mastic_range = 0.0;  ///< largest mastic gap, m: the broad phase searches this much further
   double skin = 0.0;          ///< of the current neighbour lists, m
   bool auto_skin = false;     ///< skin chosen at each rebuild (WorldDef::verlet_skin <= 0)
@@ -435,6 +436,9 @@ struct World::Impl {
   // mastic only (any_mastic): bond state, and pairs in force (touching or bonded) for the force sums
   StepVector<MasticState> pair_mastic;
   StepVector<std::uint8_t> pair_live;
+  /// film only (any_film): per clump, its sphere pairs within a film's reach at this step's positions
+  /// (countFilmPairs), whose share of its mass bounds each film's constants
+  StepVector<int> film_pairs;
 
   // ---- sphere-wall pairs, ordered by sphere then wall
   StepVector<int> wpair_s, wpair_w;
@@ -540,6 +544,9 @@ struct World::Impl {
   void computeContactForces(StepStats& stats);
   void startContacts();
   void contactUnits(UnitSpan units);
+  /// Film scenes: film_pairs of the units' clumps, from the placed spheres; before contactUnits, after a
+  /// barrier, since a pair's film reads both clumps' counts.
+  void countFilmUnits(UnitSpan units);
   void finishContacts(StepStats& stats);  ///< totals of the blocks, in block order
   using ContactKernel = void (*)(Impl&, int, int, BlockTotals&);
   ContactKernel contact_kernel = nullptr;  ///< chosen by startContacts from what the scene turns on

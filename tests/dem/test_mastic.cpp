@@ -479,10 +479,10 @@ TEST(FilmMastic, SetMasticThickensTheFilmBetweenSteps) {
 }
 
 // The fines' friction in a film squeezed by F_n: a shear load below mu_f F_n is held by the shear spring
-// (k_s = E_f R* / 2); above it the film slips and slides at the viscous drag's speed under what the friction
-// leaves, (F_s - mu_f F_n) / c_s. The loads stay along x and y while the line of centres tilts by the shift
-// over the centre distance d, so the normal load adds F_n shift / d to the shear: shift = F_s / (k_s - F_n /
-// d).
+// (k_s = E_f R* / 2 where that exceeds mu_f F_n / min_gap); above it the film slips and slides at the viscous
+// drag's speed under what the friction leaves, (F_s - mu_f F_n) / c_s. The loads stay along x and y while the
+// line of centres tilts by the shift over the centre distance d, so the normal load adds F_n shift / d to the
+// shear: shift = F_s / (k_s - F_n / d).
 TEST(FilmMastic, FrictionHoldsBelowTheLimitAndSlidesAbove) {
   const double reff = 0.5 * kR, dt = 1e-7, mu = 0.5, fn = 1e-3;
   auto rig_for = [&](double modulus, double eta, double fs, double* h) {
@@ -516,6 +516,22 @@ TEST(FilmMastic, FrictionHoldsBelowTheLimitAndSlidesAbove) {
     const Vec3 d = (rig->world.position(1) - rig->world.position(0)).normalized();
     const Vec3 v = rig->world.velocity(1) - rig->world.velocity(0);
     EXPECT_NEAR((v - v.dot(d) * d).norm(), (fs - mu * fn) / cs, 0.03 * (fs - mu * fn) / cs);
+  }
+  {
+    // A soft cushion (k = 50 N/m): the friction still mobilises within min_gap, k_s = mu_f F_n / min_gap
+    // (twice half the cushion's stiffness here), not over the cushion's compression.
+    const double modulus = 1e5, min_gap = 1e-5, fs = 0.4 * mu * fn, ks = mu * fn / min_gap;
+    dem::MasticDef x = film(modulus, 20.0);
+    x.film_friction = mu;
+    x.min_gap = min_gap;
+    const double h = kGap - fn / (modulus * reff);
+    Pair rig(x, h, 1e-6, 1e-4);
+    rig.world.setExternalLoad(0, Vec3(fn, -fs, 0), Vec3::Zero());
+    rig.world.setExternalLoad(1, Vec3(-fn, fs, 0), Vec3::Zero());
+    while (rig.world.time() < 0.25) rig.world.step();
+    const double shift = rig.world.position(1).y() - rig.world.position(0).y();
+    const double expected = fs / (ks - fn / (2.0 * kR + rig.gap()));
+    EXPECT_NEAR(shift, expected, 0.01 * expected);
   }
 }
 
@@ -580,11 +596,11 @@ TEST(FilmMastic, StiffDragOnEverySideStaysStable) {
   EXPECT_LT(e.kinetic_translational + e.kinetic_rotational, 1e-3 * 0.5 * world.mass(0) * 0.05 * 0.05);
 }
 
-// The harder case: a film as thick as the stones joins a small stone to every member sphere of six
-// eight-sphere clumps around it (48 sphere pairs), with a cushion and a viscosity far stiffer than one step
-// holds. Each pair's constants are capped by the small stone's share of its mass (its mass over the pairs it
-// is listed in), so the films together stay stable; capped by its whole mass instead, the 48 pairs add up
-// past the step and the stone's energy grows without bound.
+// The harder case: a film as thick as the stones joins a small stone to the near member spheres of six
+// eight-sphere clumps around it (24 sphere pairs in reach, more listed), with a cushion and a viscosity far
+// stiffer than one step holds. Each pair's constants are capped by the small stone's share of its mass (its
+// mass over the pairs it is listed in), so the films together stay stable and the overdamped stone comes to
+// rest; capped by its whole mass instead, the pairs add up past the step and its energy grows without bound.
 TEST(FilmMastic, ThickFilmsOnManySpheresStayStable) {
   dem::ClumpShapeDef block;
   for (const double x : {-7.5e-4, 7.5e-4})
@@ -592,14 +608,51 @@ TEST(FilmMastic, ThickFilmsOnManySpheresStayStable) {
       for (const double z : {-7.5e-4, 7.5e-4}) block.spheres.push_back({Vec3(x, y, z), 1.5e-3});
   // The near spheres' surfaces 1.75 mm from the small stone's, inside the 3 mm film.
   dem::World world = cagedStone(film(1e9, 1e5, 3e-3), block, 5.5e-3);
-  world.step();
-  const double first = world.energy().total();
+  auto kinetic = [&] {
+    const double m = world.mass(0), r = 1.5e-3;  // a solid sphere: I = 2/5 m r^2
+    return 0.5 * m * world.velocity(0).squaredNorm() +
+           0.2 * m * r * r * world.angularVelocity(0).squaredNorm();
+  };
+  const double first = kinetic();
   for (int k = 0; k < 20; ++k) {
     world.advance(500);
-    const double mechanical = world.energy().total();
-    ASSERT_TRUE(std::isfinite(mechanical));
-    ASSERT_LT(mechanical, 2.0 * first) << "after " << (k + 1) * 500 << " steps";
+    ASSERT_TRUE(std::isfinite(kinetic()));
+    ASSERT_LE(kinetic(), first) << "after " << (k + 1) * 500 << " steps";
   }
+  EXPECT_LT(kinetic(), 1e-3 * first);
   EXPECT_LT(world.position(0).norm(), 1e-3);  // still in its cage
-  EXPECT_LT(world.velocity(0).norm(), 0.05);
+}
+
+// A film as thick as the stones (1.5 mm on spheres of 1-1.8 mm) bounds its constants by the sphere pairs
+// within its reach at each step, not by the neighbour lists: the trajectory is the same bits with another
+// skin, on two threads, and across a checkpoint.
+TEST(FilmMastic, ThickFilmsGiveTheSameBitsWithAnySkinThreadsAndRestart) {
+  auto box = [](int threads, double skin) {
+    clumpkit::test::BoxSceneOptions o;
+    o.clumps = 80;
+    o.time_step = 5e-6;
+    o.threads = threads;
+    o.skin = skin;
+    o.mastic = film(5e6, 1e3, 1.5e-3);
+    o.mastic.film_friction = 0.5;
+    o.mastic.min_gap = 7.5e-5;
+    return clumpkit::test::makeBoxScene(o);
+  };
+  const int n = 300;
+  dem::World straight = box(1, 0.3e-3);
+  int bonds = 0;
+  for (int s = 0; s < 2 * n; ++s) bonds = straight.step().mastic_bonds;
+  EXPECT_GT(bonds, 40);
+  dem::World other = box(2, 0.0);  // the automatic skin, rebuilt on another schedule
+  for (int s = 0; s < 2 * n; ++s) other.step();
+  EXPECT_EQ(clumpkit::test::stateHash(straight), clumpkit::test::stateHash(other));
+  dem::World first = box(1, 0.3e-3);
+  for (int s = 0; s < n; ++s) first.step();
+  std::stringstream buffer;
+  first.saveCheckpoint(buffer);
+  dem::World resumed = box(1, 0.3e-3);
+  resumed.loadCheckpoint(buffer);
+  for (int s = 0; s < n; ++s) resumed.step();
+  EXPECT_EQ(clumpkit::test::stateHash(straight), clumpkit::test::stateHash(resumed));
+  EXPECT_EQ(straight.energy().mastic_dissipated, resumed.energy().mastic_dissipated);
 }

@@ -47,12 +47,12 @@ enum class ContactLaw { Linear, Hertz };
 ///            drainage), force max(0, E_f R* (gap - g) + c v_n): a film under a steady load F gives way as
 ///            the squeeze flow allows and holds at F / (E_f R*); shear: the sliding drag 6 pi eta R* (8/15
 ///            ln(R* / h) + 0.9588) v_s (Goldman, Cox and Brenner 1967) and, with film_friction mu_f > 0, the
-///            fines' friction: an incremental shear spring k_s = E_f R* / 2 (carried like the stones'
-///            friction spring) slipping at mu_f times the cushion's force. h = max(g, min_gap) is the film
-///            left between the stones. For stability with tens of films on a clump, each pair's drag is
-///            capped at m_s / (10 dt) and its spring at m_s / (10 dt^2), m_s the smaller of the two clumps'
-///            mass divided by the sphere pairs it is listed in, so that a clump's films together stay within
-///            what an explicit step holds.
+///            fines' friction: an incremental shear spring k_s = max(E_f R* / 2, mu_f F_n / min_gap) (carried
+///            like the stones' friction spring) slipping at mu_f times the film's normal force. h = max(g,
+///            min_gap) is the film left between the stones. For stability with tens of films on a clump, each
+///            pair's drag is capped at m_s / (10 dt) and its spring at m_s / (10 dt^2), m_s the smaller of
+///            the two clumps' mass divided by its sphere pairs within a film's reach, so that a clump's films
+///            together stay within what an explicit step holds.
 /// Constants of Linear and Burgers are per member-sphere pair (N/m, N s/m), like the linear stone law;
 /// Film's are material properties (Pa, Pa s). Two materials bond when both have a mastic model (the same
 /// one); constants mix as harmonic means, the gap and min_gap as the mean.
