@@ -1503,6 +1503,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
                          {"viscosity_scale", viscosity_scale},
                          {"viscous_number", eta * rate / (proc.pressure_kpa * 1e3)},
                          {"modulus_kpa", config.mastic.modulus_kpa},
+                         {"friction", config.mastic.friction},
+                         {"remoulding", config.mastic.remoulding},
                          {"min_gap_mm", config.mastic.min_gap_mm},
                          {"loose_film_thickness_mm", loose_film_m / kMm},
                          {"film_thickness_mm", last.film_thickness_mm},

@@ -51,7 +51,8 @@ const std::vector<std::string> kBurgersMasticKeys = {"kn_maxwell", "cn_maxwell",
                                                      "ks_maxwell", "cs_maxwell", "ks_kelvin", "cs_kelvin"};
 const std::vector<std::string> kFilmMasticKeys = {"viscosity_pa_s", "modulus_kpa",
                                                   "min_gap_mm",     "lab_period_s",
-                                                  "friction",       "interconnected_air_voids_percent"};
+                                                  "friction",       "interconnected_air_voids_percent",
+                                                  "remoulding"};
 
 MasticConfig parseMastic(const JsonReader& r) {
   MasticConfig c;
@@ -90,6 +91,10 @@ MasticConfig parseMastic(const JsonReader& r) {
     if (!(c.friction >= 0.0) || !std::isfinite(c.friction))
       r.fail("friction", "must be a finite number >= 0");
     x.film_friction = c.friction;
+    c.remoulding = r.number("remoulding", c.remoulding);
+    if (!(c.remoulding >= 0.0) || !std::isfinite(c.remoulding))
+      r.fail("remoulding", "must be a finite number >= 0");
+    x.film_remoulding = c.remoulding;
     const double connected = r.number("interconnected_air_voids_percent", 100.0 * c.interconnected_air_voids);
     if (!(connected > 0.0 && connected <= 100.0))
       r.fail("interconnected_air_voids_percent", "must be in (0, 100]");

@@ -26,10 +26,11 @@ struct MasticConfig {
   // film
   double viscosity_pa_s =
       1000.0;                    ///< the mastic's viscosity at the compaction temperature and the lab's rate
-  double modulus_kpa = 10000.0;  ///< the film cushion's modulus (its resistance to being squeezed), kPa
+  double modulus_kpa = 25000.0;  ///< the film cushion's modulus (its resistance to being squeezed), kPa
   double min_gap_mm = 0.075;     ///< thinnest film: the filler (passing 0.075 mm) keeps the stones apart
   double lab_period_s = 2.0;  ///< the laboratory's gyration (30 per minute), for the viscosity's time scale
   double friction = 0.5;      ///< the fines' internal friction in the film (a sand mortar's, lubricated)
+  double remoulding = 10.0;   ///< the compression a film sheared by its thickness lets flow away, per unit
   /// Air voids (fraction) below which they no longer connect: the squeezed film drains in proportion below.
   double interconnected_air_voids = 0.07;
   bool film() const { return def.model == dem::MasticModel::Film; }

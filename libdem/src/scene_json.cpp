@@ -303,8 +303,9 @@ MasticDef readMastic(const Reader& r, const json& value, const std::string& poin
                  "cs_maxwell", "ks_kelvin", "cs_kelvin", "shear_ratio"});
   } else if (model == "film") {
     x.model = MasticModel::Film;
-    r.allowOnly(value, pointer,
-                {"model", "gap", "film_modulus", "film_viscosity", "min_gap", "film_friction"});
+    r.allowOnly(
+        value, pointer,
+        {"model", "gap", "film_modulus", "film_viscosity", "min_gap", "film_friction", "film_remoulding"});
   } else {
     r.fail(field("model"), "must be \"none\", \"linear\", \"burgers\" or \"film\"");
   }
@@ -322,6 +323,7 @@ MasticDef readMastic(const Reader& r, const json& value, const std::string& poin
     x.film_viscosity = r.nonNegative(r.require(value, pointer, "film_viscosity"), field("film_viscosity"));
     x.min_gap = optional("min_gap", 0.1 * x.gap, false);
     x.film_friction = optional("film_friction", 0.0, true);
+    x.film_remoulding = optional("film_remoulding", 0.0, true);
     if (!(x.min_gap < x.gap)) r.fail(field("min_gap"), "must be below gap");
   } else if (x.model == MasticModel::Linear) {
     x.normal_stiffness = required("normal_stiffness");

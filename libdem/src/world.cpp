@@ -85,6 +85,7 @@ void validateMastic(const World::Impl& m, const MasticDef& x, const std::string&
     mastic(x.film_viscosity, "film_viscosity", true);
     mastic(x.min_gap, "min_gap", false);
     mastic(x.film_friction, "film_friction", true);
+    mastic(x.film_remoulding, "film_remoulding", true);
     if (!(x.film_drainage > 0.0 && x.film_drainage <= 1.0))
       throw Error(what + ": mastic.film_drainage must be in (0, 1]");
     if (!(x.min_gap < x.gap)) throw Error(what + ": mastic.min_gap must be below mastic.gap");
@@ -450,6 +451,7 @@ void World::Impl::mixMaterials() {
         p.film_min_gap = 0.5 * (x.min_gap + y.min_gap);
         p.film_friction = std::min(x.film_friction, y.film_friction);
         p.film_drainage = std::min(x.film_drainage, y.film_drainage);
+        p.film_remoulding = std::min(x.film_remoulding, y.film_remoulding);
         any_mastic = true;
         any_film = any_film || p.mastic == MasticModel::Film;
         mastic_range = std::max(mastic_range, p.mastic_gap);

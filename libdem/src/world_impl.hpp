@@ -76,12 +76,13 @@ struct PairParams {
   double film_modulus = 0.0, film_viscosity = 0.0, film_min_gap = 0.0;  ///< Film: Pa, Pa s, m
   double film_friction = 0.0;                                           ///< Film: the fines' friction
   double film_drainage = 1.0;                                           ///< Film: share of squeeze flow
+  double film_remoulding = 0.0;                                         ///< Film: flow per sheared h
 };
 
 /// State of one mastic bond; all zero when the pair is not bonded.
 struct MasticState {
   double fn = 0.0;          ///< Burger's Maxwell spring force (linear: k_n u_n; film: the normal force), N
-  double un_kelvin = 0.0;   ///< Burger's normal Kelvin displacement, m
+  double un_kelvin = 0.0;   ///< Burger's normal Kelvin displacement (film: compression flowed away), m
   double un_dashpot = 0.0;  ///< Burger's normal Maxwell dashpot displacement, m (film: springs' energy, J)
   Vec3 fs = Vec3::Zero();   ///< shear spring force (Maxwell spring; linear: k_s u_s), N, world frame
   Vec3 us_kelvin = Vec3::Zero();  ///< Burger's shear Kelvin displacement, m, world frame

@@ -111,6 +111,11 @@ TEST(CompactFilm, ImpossibleVolumesAndBadFilmKeysExitTwo) {
       {"gap_mm with the film", "/mastic/gap_mm", [](json& m) { m["mastic"]["gap_mm"] = 0.3; }},
       {"negative viscosity", "/mastic/viscosity_pa_s", [](json& m) { m["mastic"]["viscosity_pa_s"] = -1; }},
       {"zero modulus", "/mastic/modulus_kpa", [](json& m) { m["mastic"]["modulus_kpa"] = 0; }},
+      {"negative remoulding", "/mastic/remoulding", [](json& m) { m["mastic"]["remoulding"] = -1; }},
+      {"remoulding with burgers", "/mastic/remoulding",
+       [](json& m) {
+         m["mastic"] = {{"model", "burgers"}, {"remoulding", 1}};
+       }},
       {"film key with burgers", "/mastic/viscosity_pa_s",
        [](json& m) {
          m["mastic"] = {{"model", "burgers"}, {"viscosity_pa_s", 10}};

@@ -353,10 +353,21 @@ TEST(Mastic, SceneJsonReadsTheKeysAndNamesBadFields) {
   EXPECT_EQ(lin.materials[0].mastic.shear_stiffness, 0.5 * 5e4);
   EXPECT_EQ(lin.materials[0].mastic.shear_damping, 0.5 * 2.0);
 
+  const dem::Scene fil = dem::parseScene(
+      sceneWithMastic(R"({"model": "film", "gap": 1e-3, "film_modulus": 2.5e7, "film_viscosity": 5,
+                          "film_friction": 0.5, "film_remoulding": 10})"),
+      "scene.json", ".");
+  EXPECT_EQ(fil.materials[0].mastic.model, dem::MasticModel::Film);
+  EXPECT_EQ(fil.materials[0].mastic.film_remoulding, 10.0);
+  EXPECT_EQ(fil.materials[0].mastic.film_friction, 0.5);
+  EXPECT_EQ(fil.materials[0].mastic.min_gap, 1e-4);  // a tenth of the gap when not given
+
   const struct {
     const char* mastic;
     const char* pointer;
   } bad[] = {
+      {R"({"model": "film", "gap": 1e-3, "film_modulus": 1e7, "film_viscosity": 5, "film_remoulding": -1})",
+       "/materials/stone/mastic/film_remoulding"},
       {R"({"model": "kelvin", "gap": 1e-4})", "/materials/stone/mastic/model"},
       {R"({"gap": 1e-4})", "/materials/stone/mastic/model"},
       {R"({"model": "linear", "normal_stiffness": 5e4})", "/materials/stone/mastic/gap"},
@@ -452,6 +463,34 @@ TEST(FilmMastic, SlidingDragMatchesGoldmanCoxBrenner) {
   const double sliding = (v - v.dot(d) * d).norm();
   EXPECT_NEAR(sliding, fs / cs, 1e-2 * fs / cs);
   EXPECT_LT(std::abs(d.y()), 5e-3);
+}
+
+// The fines' remoulding: a film pressed by F_n and sliding lets lambda times its cushion's compression u flow
+// away per film thickness slid, so its thickness h closes by lambda u ds / h over a slide ds: h^2 = h0^2 -
+// 2 lambda u s after a slide s, with the cushion holding u = F_n / (k + c lambda v_s / h) (c the squeeze
+// flow's dashpot, v_s the sliding speed) nearly constant while h changes by some percent. Without
+// remoulding the cushion holds h. The cushion relaxes in c / k, a fortieth of the time measured.
+TEST(FilmMastic, RemouldingLetsAShearedFilmCloseAsItSlides) {
+  const double eta = 10.0, modulus = 1e5, reff = 0.5 * kR, dt = 1e-7, fn = 1e-3, fs = 1e-4, t = 0.08;
+  const double k = modulus * reff, h0 = kGap - fn / k;
+  for (const double lambda : {0.0, 10.0}) {
+    dem::MasticDef x = film(modulus, eta);
+    x.film_remoulding = lambda;
+    Pair rig(x, h0, dt, 1e-5);
+    rig.world.setExternalLoad(0, Vec3(fn, -fs, 0), Vec3::Zero());
+    rig.world.setExternalLoad(1, Vec3(-fn, fs, 0), Vec3::Zero());
+    while (rig.world.time() < t) rig.world.step();
+    const double slide = rig.world.position(1).y() - rig.world.position(0).y();
+    const double h = 0.5 * (h0 + rig.gap());  // the sliding speed and c at the mean thickness
+    const double c = 6.0 * M_PI * eta * reff * reff / h;
+    const double u = fn / (k + c * lambda * (slide / t) / h);
+    const double expected = std::sqrt(h0 * h0 - 2.0 * lambda * u * slide);
+    EXPECT_GT(slide, 0.1 * h0);
+    EXPECT_NEAR(rig.gap(), expected, 0.03 * (h0 - expected) + 5e-4 * h0) << "lambda " << lambda;
+    if (lambda > 0.0) {
+      EXPECT_LT(rig.gap(), 0.95 * h0);
+    }
+  }
 }
 
 // setMastic between steps: a film thickened past the spheres' gap bonds them at the next step, with the
