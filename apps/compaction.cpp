@@ -537,7 +537,9 @@ struct CompactionCheckpoint {
 // largest overlap ratio seen.
 // Version 8: rows carry VMA, VFA, the platen's pressure, the shear stress, the film and the fabric; the
 // header keeps the mastic film's gap, which changes during the run.
-constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 8";
+// Version 9: the film is a cushion in parallel with the squeeze flow, with the fines' remoulding, and its
+// defaults changed: a specimen settled or compacted with the old film would go on with other physics.
+constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 9";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
 constexpr const char* kSettledCheckpointFile = "settled.bin";
 constexpr double kPlatenMaxSpeed = 0.2;  ///< m/s: the servo platen's speed cap

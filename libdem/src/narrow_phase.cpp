@@ -176,16 +176,19 @@ CLUMPKIT_PAIR_INLINE Vec3 masticForce(const PairParams& pp, double gap, const Ve
     // sphere away from the centre.
     const double k = std::min(pp.film_modulus * reff, 0.1 * mshare / (dt * dt));
     const double c = std::min(0.1 * mshare / dt, 6.0 * kPi * eta * reff * reff / (h * pp.film_drainage));
-    // The fines' remoulding: sheared, the mastic flows out of the film for good, lambda times the
+    // The fines' remoulding: sheared, the mastic flows out of the compressed film, lambda times the
     // cushion's compression per film thickness of sliding (and in proportion to the drainage), which
     // shortens the cushion's rest length (un_kelvin, the compression flowed away; never more than the
     // compression). A steady load alone does not densify it.
     double flowed = std::min(st.un_kelvin, std::max(0.0, un));
     const double elastic = std::max(0.0, un - flowed);
     const double spring = k * elastic;
-    if (pp.film_remoulding > 0.0 && elastic > 0.0)
+    if (pp.film_remoulding > 0.0 && elastic > 0.0) {
+      const double before = flowed;
       flowed = std::min(std::max(0.0, un),
                         flowed + pp.film_remoulding * pp.film_drainage * elastic * vt.norm() * dt / h);
+      tot.dissipated_mastic += spring * (flowed - before);  // the cushion's force over the flow: plastic work
+    }
     st.un_kelvin = flowed;
     const double fn = std::max(0.0, spring + c * vn);  // vn > 0 while the film is squeezed
     tot.dissipated_mastic += (fn - spring) * vn * dt;  // the dashpot's share of the work

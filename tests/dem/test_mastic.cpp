@@ -493,6 +493,26 @@ TEST(FilmMastic, RemouldingLetsAShearedFilmCloseAsItSlides) {
   }
 }
 
+// The energy books of a remoulding film: two spheres in a compressed film, sliding past each other with
+// nothing else on them, turn the cushion's energy and their motion into the dashpots', the drag's and the
+// flow's losses; kinetic + stored + dissipated stays what it was, and the flow is counted (without the
+// flow's work the books would miss what the cushion lets go).
+TEST(FilmMastic, RemouldingKeepsTheEnergyBooks) {
+  dem::MasticDef x = film(1e5, 10.0);
+  x.film_remoulding = 10.0;
+  Pair rig(x, 0.6 * kGap, 1e-7, 1e-5, 0.0, Vec3(0.0, 0.02, 0.0));
+  const auto books = [&] {
+    const dem::EnergyReport e = rig.world.energy();
+    return e.total() + e.dissipated_damping + e.dissipated_friction;
+  };
+  rig.world.step();
+  const double start = books();
+  const double stored = rig.world.energy().mastic_elastic;
+  while (rig.world.time() < 0.02) rig.world.step();
+  EXPECT_LT(rig.world.energy().mastic_elastic, 0.5 * stored);  // the film flowed
+  EXPECT_NEAR(books(), start, 1e-3 * start);
+}
+
 // setMastic between steps: a film thickened past the spheres' gap bonds them at the next step, with the
 // cushion's force E_f R* (gap - g); the bond forms although the pair was outside the old search reach.
 TEST(FilmMastic, SetMasticThickensTheFilmBetweenSteps) {

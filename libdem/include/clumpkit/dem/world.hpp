@@ -73,8 +73,8 @@ struct MasticDef {
   double min_gap = 0.0;         ///< m (> 0, below `gap`): thinnest film the squeeze-flow law sees
   double film_friction = 0.0;   ///< mu_f (>= 0): Coulomb limit of the film's shear spring, 0 = none
   /// lambda (>= 0): the fines' remoulding. A film sheared by its own thickness h lets lambda times the
-  /// cushion's compression flow away for good (shared by film_drainage), so that shear, not a steady
-  /// load, densifies the mastic; 0 = an elastic cushion.
+  /// cushion's compression flow away while it stays compressed (shared by film_drainage), so that shear, not
+  /// a steady load, densifies the mastic; 0 = an elastic cushion.
   double film_remoulding = 0.0;
   /// In (0, 1]: the share of the squeeze flow that can go; an application lowers it as the voids the
   /// squeezed mastic drains into close off (clumpkit compact: the air voids below interconnection).
