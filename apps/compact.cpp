@@ -24,7 +24,7 @@ void setupCompact(CLI::App& sub) {
       "spheres_final.csv, height.svg, air_voids.svg and VTU/PVD frames into OUTDIR.\n"
       "Exit codes: 0 done, 2 bad mixture file, 3 the simulation stopped (non-finite values, or an overlap\n"
       "beyond max_overlap_ratio), 1 any other failure.");
-  sub.add_option("mixture", args->mixture, "Mixture JSON (keys: README.md, \"Mixture file\")")->required();
+  sub.add_option("mixture", args->mixture, "Mixture JSON (keys: docs/formats/mixture.md)")->required();
   sub.add_option("-o,--output", args->output, "Output folder")->capture_default_str();
   sub.add_option("--threads", args->threads, "Threads for the dynamics")
       ->check(CLI::Range(1, 256))

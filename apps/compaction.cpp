@@ -527,8 +527,8 @@ struct CompactionCheckpoint {
 
 // Version 2: clumps numbered bottom to top, a default gyration period of 0.02 s, and libdem's contact and
 // drift arithmetic of 2026-12-17; a version-1 checkpoint would not continue bit for bit under any of them.
-// Version 3: the settled-specimen checkpoint, the mixed poured column and libdem's pair torques of the same
-// day's second session.
+// Version 3: the settled-specimen checkpoint, the mixed poured column and libdem's pair torques (later on
+// 2026-12-17).
 // Version 4: libdem stores the clumps in its own order (sorted at the first step and after settling).
 // Version 5: the column is poured testing member spheres, not bounding spheres (other stones per clump id).
 // Version 6: the gyrations start once the platen has seated (a gyratory checkpoint's history has the hold).
@@ -769,7 +769,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   stone_def.mastic = config.mastic.def;  // the fines and binder bond the stones (none by default)
   const bool film = config.mastic.film();
   // The film's viscosity at the simulation's rate: a gyration period_s long instead of the laboratory's
-  // lab_period_s keeps the viscous number eta * shear rate / pressure of the laboratory (README, "Mastic").
+  // lab_period_s keeps the viscous number eta * shear rate / pressure of the laboratory
+  // (docs/formats/mixture.md, "Mastic").
   const double viscosity_scale = film ? config.procedure.period_s / config.mastic.lab_period_s : 1.0;
   const double loose_film_m = film ? looseFilmThicknessMm(config) * kMm : 0.0;
   if (film) {
@@ -856,7 +857,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   poured_angle_deg /= std::max<size_t>(1, stones.size());
 
   // The mastic film ("film" model): measured on a lattice of the specimen and thickened or thinned so that
-  // it holds the mastic's volume (README, "Mastic").
+  // it holds the mastic's volume (docs/formats/mixture.md, "Mastic").
   double max_member_radius = 0.0;
   for (const auto& m : members)
     for (const auto& sp : m) max_member_radius = std::max(max_member_radius, sp.radius);
@@ -1218,7 +1219,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
                           {"quasi_static_below", kQuasiStaticInertialNumber}};
       std::fprintf(stderr,
                    "compact: gyration inertial number %.3g (shear rate %.3g /s, stones of %.1f mm), %s the "
-                   "usual quasi-static bound of 1e-3 (README, \"Gyration speed\", on how the period changes "
+                   "usual quasi-static bound of 1e-3 (docs/formats/mixture.md, \"Gyration speed\", on how "
+                   "the period changes "
                    "the heights)\n",
                    inertial, rate, stone_size / kMm,
                    inertial < kQuasiStaticInertialNumber ? "below" : "above");

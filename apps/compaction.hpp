@@ -29,7 +29,7 @@ double gyrationShearRate(double angle_deg, double period_s);
 /// The inertial number I = rate d / sqrt(p / rho) (GDR MiDi 2004) of grains of size d (m) and density rho
 /// (kg / m^3) sheared at `rate` (1 / s) under the pressure p (Pa). Below about 1e-3 a granular material
 /// deforms quasi-statically and the rate drops out; above it the grains' inertia shapes the result
-/// (README, "Gyration speed").
+/// (docs/formats/mixture.md, "Gyration speed").
 double inertialNumber(double rate, double size_m, double pressure_pa, double density);
 
 struct CompactionOptions {

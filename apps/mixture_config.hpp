@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // The mixture JSON of `clumpkit compact`: gradation, shape library, specimen, materials and procedure.
-// Every key is documented in README.md ("Mixture file"). Lengths in the file are in mm (keys say so),
+// Every key is documented in docs/formats/mixture.md. Lengths in the file are in mm (keys say so),
 // pressures in kPa, times in s; the simulation itself runs in SI units.
 #pragma once
 
@@ -18,8 +18,8 @@ namespace clumpkit::app {
 enum class ProcedureType { Gyratory, Static, Settle };
 
 /// The "mastic" object. "film": the mastic (fines below the cut-off plus binder) as a viscous film on the
-/// stones whose thickness follows from its volume (README, "Mastic"); "linear" and "burgers": a bond
-/// between stones closer than gap_mm, with constants per member-sphere pair (N/m, N s/m).
+/// stones whose thickness follows from its volume (docs/formats/mixture.md, "Mastic"); "linear" and
+/// "burgers": a bond between stones closer than gap_mm, with constants per member-sphere pair (N/m, N s/m).
 struct MasticConfig {
   dem::MasticDef def;  ///< SI (def.gap in m); model None = no bond
   double gap_mm = 0.5;
@@ -41,7 +41,7 @@ struct ProcedureConfig {
   int gyrations = 100;
   double pressure_kpa = 600.0;
   double angle_deg = 1.25;
-  double period_s = 0.01;               ///< one gyration; fast by default (README, "Gyration speed")
+  double period_s = 0.01;  ///< one gyration; fast by default (docs/formats/mixture.md, "Gyration speed")
   double ramp_s = 0.05, hold_s = 0.05;  ///< static: ramp to the pressure, then hold
   int load_steps = 50;                  ///< static: rows in compaction.csv
   int n_ini = 8, n_des = 100, n_max = 160;
@@ -87,8 +87,9 @@ struct MixtureConfig {
   VolumetricsConfig volumetrics;
   FidelityConfig fidelity;
   LaboratoryCurve laboratory;
-  double time_step = 0.0;         ///< s; 0 = auto
-  double time_step_safety = 0.5;  ///< fraction of the critical step that "auto" uses (see README)
+  double time_step = 0.0;  ///< s; 0 = auto
+  double time_step_safety =
+      0.5;  ///< fraction of the critical step that "auto" uses (docs/formats/mixture.md, "Time step")
   /// A member-sphere overlap beyond this fraction of the smaller radius stops the run. A check, not a
   /// part of the dynamics, so it is left out of the fingerprints: a stopped run may resume with another.
   double max_overlap_ratio = 0.5;

@@ -54,7 +54,7 @@ void runCommand(const RunArgs& args) {
 
 void setupRun(CLI::App& sub) {
   auto args = std::make_shared<RunArgs>();
-  sub.add_option("scene", args->scene, "Scene file (JSON; keys in README.md, \"Scene file\")")
+  sub.add_option("scene", args->scene, "Scene file (JSON; keys in docs/formats/scene.md)")
       ->required()
       ->check(CLI::ExistingFile);
   sub.add_option("-o,--output", args->output_dir, "Output folder (energy.csv, trajectory.csv, *.pvd, vtu/)")

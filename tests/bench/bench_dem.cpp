@@ -210,10 +210,10 @@ void BM_DenseBed(benchmark::State& state) {
   }
   // Storage 0: libdem's space-filling order (sorted at the first step, from the settled poses). 1: as
   // numbered, layer by layer: each thread's run of consecutive clumps is then a thin horizontal sheet of
-  // the bed, 10 cells wide and ~4 clumps thin, unless the threads take slabs (README, "Threads"). 2: as 0,
-  // with a shape per clump (a compacted mixture's stones): the same bits as 0.
-  // Law 1 (fifth argument): the contact law of tests/bench/gyratory_100mm.json's stones, restitution 0.3
-  // and local damping 0.3, whose viscous dashpots take the compaction's own branch of the contact kernel.
+  // the bed, 10 cells wide and ~4 clumps thin, unless the threads take slabs (docs/commands/run.md,
+  // "Threads"). 2: as 0, with a shape per clump (a compacted mixture's stones): the same bits as 0. Law 1
+  // (fifth argument): the contact law of tests/bench/gyratory_100mm.json's stones, restitution 0.3 and local
+  // damping 0.3, whose viscous dashpots take the compaction's own branch of the contact kernel.
   const auto storage = state.range(2);
   const bool compaction_law = state.range(4) == 1;
   Scene scene = fallingScene(n, static_cast<int>(state.range(1)), compaction_law ? 0.3 : 1.0,

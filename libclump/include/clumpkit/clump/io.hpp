@@ -25,7 +25,7 @@ struct ClumpTemplate {
 
 std::string sha256File(const std::string& path);
 
-/// Writes the "clumpkit-clump" version 1 JSON (documented in README.md) atomically.
+/// Writes the "clumpkit-clump" version 1 JSON (documented in docs/formats/clump-template.md) atomically.
 void writeClumpJson(const ClumpTemplate& clump, const std::string& path);
 ClumpTemplate readClumpJson(const std::string& path);
 

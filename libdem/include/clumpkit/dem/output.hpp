@@ -15,7 +15,7 @@
 
 namespace clumpkit::dem {
 
-/// The exact column lists (README "Outputs").
+/// The exact column lists (docs/formats/scene.md, "Outputs").
 extern const char* const kEnergyCsvHeader;
 extern const char* const kTrajectoryCsvHeader;
 

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The scene JSON (`clumpkit run SCENE.json`): materials, clump templates, clumps, walls, time step and
-// output. Every key is documented in README.md ("Scene file"). Units: SI. Paths inside a scene are relative
+// output. Every key is documented in docs/formats/scene.md. Units: SI. Paths inside a scene are relative
 // to the scene file. Every error throws dem::Error whose message starts with the file and the JSON pointer of
 // the offending field, for example `scene.json: /materials/stone/density: must be a positive number`.
 #pragma once

@@ -197,7 +197,7 @@ struct StageTimes {
   long long rebuilds_forced = 0;    ///< a clump set by hand (setPose) or the clumps sorted (sortClumps)
   /// Neighbour-list builds (the first one and those after a restart included) after which the threads
   /// took the clumps in slabs across the scene rather than by index, because index order put many
-  /// touching clumps on different threads (README, "Threads").
+  /// touching clumps on different threads (docs/commands/run.md, "Threads").
   long long sorted_splits = 0;
 };
 
