@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.22)
-project(clumpkit VERSION 0.1.0 LANGUAGES CXX)
+project(clumpkit VERSION 0.2.0 LANGUAGES CXX)
+# The libraries' SOVERSION is MAJOR.MINOR: before 1.0 a minor version may change the ABI.
 
 # Everything a user builds lands in build/bin and build/lib, so the README can name fixed paths.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
@@ -42,6 +43,7 @@ find_package(CLI11 REQUIRED)
 
 add_subdirectory(libdem)
 add_subdirectory(libclump)
+add_subdirectory(libcompact)
 add_subdirectory(apps)
 
 if(CLUMPKIT_BUILD_TESTS)

@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // clumpkit accuracy [-o DIR] [--quick]: the integrator against exact answers, error against time step and
 // cost.
+#include "clumpkit/compact/progress.hpp"
+#include "clumpkit/compact/svg_plot.hpp"
 #include "commands.hpp"
-#include "progress.hpp"
-#include "svg_plot.hpp"
 
 #include "clumpkit/dem/accuracy.hpp"
 #include "clumpkit/dem/output.hpp"
@@ -17,6 +17,8 @@
 #include <vector>
 
 namespace clumpkit::app {
+
+using namespace clumpkit::compact;  // progress lines, plots, the compaction layer
 
 namespace {
 

@@ -2,21 +2,20 @@
 // The subcommand table: each subcommand lives in its own file and registers its options and action.
 #pragma once
 
+#include "clumpkit/compact/error.hpp"
+
 #include <CLI/CLI.hpp>
 
-#include <stdexcept>
 #include <string>
 
 namespace clumpkit::app {
 
 /// Bad input from the user (arguments, files): reported with exit code 2.
-class InputError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using compact::InputError;
 
 /// Each sets up `sub` (options, description) and its callback. The callback may throw; main() maps
-/// input errors (clumpkit::app::InputError, clump::Error, dem::Error) to exit code 2.
+/// input errors (compact::InputError, clump::Error, dem::Error) to exit code 2 and a stopped simulation
+/// (compact::SimulationStopped) to 3.
 void setupMakeStones(CLI::App& sub);
 void setupMesh2Clump(CLI::App& sub);
 void setupRun(CLI::App& sub);

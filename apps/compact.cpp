@@ -1,14 +1,16 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // clumpkit compact MIXTURE.json: from a gradation to a compacted specimen.
+#include "clumpkit/compact/compaction.hpp"
+#include "clumpkit/compact/mixture_config.hpp"
 #include "commands.hpp"
-#include "compaction.hpp"
-#include "mixture_config.hpp"
 
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 
 namespace clumpkit::app {
+
+using namespace clumpkit::compact;  // progress lines, plots, the compaction layer
 
 void setupCompact(CLI::App& sub) {
   struct Args {

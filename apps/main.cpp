@@ -13,7 +13,7 @@
 int main(int argc, char** argv) {
   CLI::App app{"clumpkit: clump-based DEM for granular aggregates"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "clumpkit 0.1.0");
+  app.set_version_flag("--version", "clumpkit " CLUMPKIT_VERSION);
   for (const auto& command : clumpkit::app::kCommands) {
     CLI::App* sub = app.add_subcommand(command.name, command.summary);
     command.setup(*sub);
@@ -32,7 +32,10 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     app.exit(e);
     return 2;  // usage errors are bad input, like bad files
-  } catch (const clumpkit::app::InputError& e) {
+  } catch (const clumpkit::compact::SimulationStopped& e) {
+    std::cerr << "clumpkit: " << e.what() << "\n";
+    return 3;
+  } catch (const clumpkit::compact::InputError& e) {
     std::cerr << "clumpkit: error: " << e.what() << "\n";
     return 2;
   } catch (const clumpkit::clump::Error& e) {

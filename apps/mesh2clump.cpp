@@ -5,9 +5,9 @@
 #include "clumpkit/clump/mass_properties.hpp"
 #include "clumpkit/clump/mesh.hpp"
 #include "clumpkit/clump/mesh_check.hpp"
+#include "clumpkit/compact/progress.hpp"
+#include "clumpkit/compact/svg_plot.hpp"
 #include "commands.hpp"
-#include "progress.hpp"
-#include "svg_plot.hpp"
 
 #include <omp.h>
 #include <nlohmann/json.hpp>
@@ -26,6 +26,8 @@
 #include <vector>
 
 namespace clumpkit::app {
+
+using namespace clumpkit::compact;  // progress lines, plots, the compaction layer
 
 namespace {
 

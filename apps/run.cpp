@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // clumpkit run SCENE.json [-o OUTDIR] [--threads N] [--resume CHECKPOINT]
+#include "clumpkit/compact/progress.hpp"
 #include "commands.hpp"
-#include "progress.hpp"
 
 #include "clumpkit/dem/run.hpp"
 #include "clumpkit/dem/scene_json.hpp"
@@ -13,6 +13,8 @@
 #include <string>
 
 namespace clumpkit::app {
+
+using namespace clumpkit::compact;  // progress lines, plots, the compaction layer
 
 namespace {
 

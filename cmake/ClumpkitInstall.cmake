@@ -1,14 +1,14 @@
 # Installs headers, libraries and a CMake package so that another project can do
-#   find_package(clumpkit REQUIRED)  and link clumpkit::dem and clumpkit::clump.
+#   find_package(clumpkit REQUIRED)  and link clumpkit::dem, clumpkit::clump and clumpkit::compact.
 include(CMakePackageConfigHelpers)
 
-install(TARGETS clumpkit_dem clumpkit_clump
+install(TARGETS clumpkit_dem clumpkit_clump clumpkit_compact
         EXPORT clumpkitTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY libdem/include/ libclump/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY libdem/include/ libclump/include/ libcompact/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS clumpkit RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The sample stones are `clumpkit compact`'s default shape library (found next to the program as
 # ../share/clumpkit/stones); the scenes and mixtures are examples.

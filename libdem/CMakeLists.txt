@@ -4,7 +4,8 @@ file(GLOB_RECURSE CLUMPKIT_DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_
 add_library(clumpkit_dem ${CLUMPKIT_DEM_SOURCES})
 add_library(clumpkit::dem ALIAS clumpkit_dem)
 set_target_properties(clumpkit_dem PROPERTIES OUTPUT_NAME clumpkit_dem EXPORT_NAME dem
-                                              VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+                                              VERSION ${PROJECT_VERSION}
+                                              SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 target_include_directories(clumpkit_dem PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(clumpkit_dem PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)

@@ -1,4 +1,4 @@
-# Test suites mirror the library layout: clump/, dem/, apps/, plus scenarios/ with analytic answers,
+# Test suites mirror the library layout: clump/, dem/, compact/, apps/, plus scenarios/ with analytic answers,
 # install/ (a find_package consumer against a temporary prefix) and bench/ (Google Benchmark, peers).
 find_package(GTest REQUIRED)
 include(GoogleTest)
@@ -31,6 +31,7 @@ clumpkit_add_suite(test_clump clump clumpkit::clump)
 clumpkit_add_suite(test_dem dem clumpkit::dem)
 # test_scenarios calls libdem from inside an OpenMP region (a team smaller than the world asks for).
 clumpkit_add_suite(test_scenarios scenarios clumpkit::dem clumpkit::clump OpenMP::OpenMP_CXX)
+clumpkit_add_suite(test_compact compact clumpkit::compact)
 clumpkit_add_suite(test_apps apps clumpkit_app)
 if(TARGET test_apps)
   add_dependencies(test_apps clumpkit)

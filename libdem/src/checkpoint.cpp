@@ -13,8 +13,10 @@ namespace {
 
 // Version 2 adds the storage order of the clumps (clump_order.cpp); version 1 files load in id order.
 // Version 3 adds each wall's radial velocity (a servo cylinder); older files had no such wall and load with
-// 0.
-constexpr char kMagic[8] = {'C', 'K', 'D', 'E', 'M', 'C', 'P', '3'};
+// 0. Version 4 adds each wall's motion kind, which the world that loads the file must give it too: a
+// prescribed pose is a function the file cannot hold, and a world that forgot it would hold the wall still.
+constexpr char kMagic[8] = {'C', 'K', 'D', 'E', 'M', 'C', 'P', '4'};
+constexpr char kMagicV3[8] = {'C', 'K', 'D', 'E', 'M', 'C', 'P', '3'};
 constexpr char kMagicV2[8] = {'C', 'K', 'D', 'E', 'M', 'C', 'P', '2'};
 constexpr char kMagicV1[8] = {'C', 'K', 'D', 'E', 'M', 'C', 'P', '1'};
 constexpr char kEnd[8] = {'C', 'K', 'D', 'E', 'M', 'E', 'N', 'D'};
@@ -84,6 +86,7 @@ void World::saveCheckpoint(std::ostream& out) const {
     put(out, s.def.radius);
     put(out, s.def.servo_target_force);
     put(out, s.radial_velocity);
+    put<std::uint8_t>(out, static_cast<std::uint8_t>(s.def.motion));
     put<std::int64_t>(out, m.wall_contacts[w]);
     put(out, m.wall_kn[w]);
   }
@@ -135,7 +138,8 @@ void World::loadCheckpoint(std::istream& in) {
   in.read(magic, sizeof(magic));
   const bool v1 = in && std::memcmp(magic, kMagicV1, sizeof(kMagicV1)) == 0;
   const bool v2 = in && std::memcmp(magic, kMagicV2, sizeof(kMagicV2)) == 0;
-  if (!in || (!v1 && !v2 && std::memcmp(magic, kMagic, sizeof(kMagic)) != 0))
+  const bool v3 = in && std::memcmp(magic, kMagicV3, sizeof(kMagicV3)) == 0;
+  if (!in || (!v1 && !v2 && !v3 && std::memcmp(magic, kMagic, sizeof(kMagic)) != 0))
     throw Error("checkpoint: not a clumpkit dem checkpoint");
   Reader r{in};
   auto expect = [&](std::int64_t have, std::int64_t want, const char* what) {
@@ -189,6 +193,13 @@ void World::loadCheckpoint(std::istream& in) {
     s.def.radius = r.get<double>();
     s.def.servo_target_force = r.get<double>();
     s.radial_velocity = v1 || v2 ? 0.0 : r.get<double>();
+    if (!v1 && !v2 && !v3) {
+      const auto motion = r.get<std::uint8_t>();
+      if (motion != static_cast<std::uint8_t>(s.def.motion))
+        throw Error("checkpoint: wall " + std::to_string(w) + " had motion kind " + std::to_string(motion) +
+                    " when saved and has " + std::to_string(static_cast<int>(s.def.motion)) +
+                    " in this world (set its motion, a prescribed pose included, before loading)");
+    }
     wall_contacts[w] = static_cast<int>(r.get<std::int64_t>());
     wall_kn[w] = r.get<double>();
   }

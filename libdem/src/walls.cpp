@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Wall motion: fixed, prescribed velocity, prescribed rotation about the wall point, and PFC-style servo
+// Wall motion: fixed, prescribed velocity, prescribed rotation about the wall point, a pose prescribed as a
+// function of time, and PFC-style servo
 // control (v = G (F_target - F), G = alpha / (k_n N_c dt), speed capped): a plane or disk moves along its
 // normal, a cylinder changes its radius (PFC's radial servo of a triaxial cell).
 #include <algorithm>
@@ -10,10 +11,37 @@
 
 namespace clumpkit::dem {
 
+// Prescribed walls take their pose at `at` from the states every wall had before, so a pose that follows
+// another wall does not depend on the order the walls were added in.
+void World::Impl::prescribeWalls(double at) {
+  bool any_prescribed = false;
+  for (const auto& w : walls) any_prescribed = any_prescribed || w.def.motion == WallMotion::Prescribed;
+  if (!any_prescribed) return;
+  // A prescribed kind set on the state directly, without a pose, keeps the wall where it is.
+  auto driven = [](const WallState& w) { return w.def.motion == WallMotion::Prescribed && w.def.pose; };
+  wall_poses.resize(walls.size());
+  for (size_t k = 0; k < walls.size(); ++k)
+    if (driven(walls[k])) wall_poses[k] = walls[k].def.pose(at, walls);
+  for (size_t k = 0; k < walls.size(); ++k) {
+    WallState& w = walls[k];
+    if (!driven(w)) continue;
+    const WallPose& pose = wall_poses[k];
+    w.point = pose.point;
+    const double n = pose.normal.norm();
+    w.normal = n > 0.0 ? Vec3(pose.normal / n) : w.normal;
+    w.velocity = pose.velocity;
+    w.angular_velocity = pose.angular_velocity;
+  }
+}
+
 void World::Impl::moveWalls() {
+  // A step's forces act at its end, so that is where a prescribed wall stands during it (at the time the
+  // world reports after the step, to the bit); the other kinds move from where the last step left them.
+  prescribeWalls(static_cast<double>(step + 1) * dt);
   for (auto& w : walls) {
     switch (w.def.motion) {
       case WallMotion::Fixed:
+      case WallMotion::Prescribed:
         break;
       case WallMotion::Velocity:
         w.point += dt * w.velocity;

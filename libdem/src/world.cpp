@@ -296,6 +296,8 @@ WallId World::addWall(const WallDef& def) {
   if (!(def.normal.norm() > 1e-12)) throw Error(what + ": normal (or axis) must be non-zero");
   if (def.type != WallType::Plane && !(def.radius > 0.0 && std::isfinite(def.radius)))
     throw Error(what + ": radius must be > 0 for a disk or cylinder");
+  if (def.motion == WallMotion::Prescribed && !def.pose)
+    throw Error(what + ": a prescribed motion needs a pose");
   if (def.motion == WallMotion::Servo) {
     if (!(def.servo_gain > 0.0 && def.servo_gain < 1.0)) throw Error(what + ": servo_gain must be in (0, 1)");
     if (!(def.servo_max_speed > 0.0)) throw Error(what + ": servo_max_speed must be > 0");
@@ -470,6 +472,9 @@ void World::Impl::prepare() {
   resolveTimeStep();
   updateMasticCoefficients();
   time = static_cast<double>(step) * dt;
+  // A fresh start's lists and first half kick take the walls' prescribed poses at t = 0; a checkpoint holds
+  // the poses it was saved with.
+  if (step == 0) prescribeWalls(time);
   const size_t np = pair_i.size(), nw = wpair_s.size();
   if (any_friction) {
     pair_shear.resize(np, Vec3::Zero());
@@ -795,6 +800,14 @@ const WallState& World::wall(WallId id) const {
 WallState& World::wall(WallId id) {
   if (id < 0 || id >= numWalls()) throw Error("wall " + std::to_string(id) + " does not exist");
   return impl_->walls[static_cast<size_t>(id)];
+}
+
+void World::prescribeWallMotion(WallId id, WallPoseFunction pose) {
+  WallState& w = wall(id);
+  if (!pose) throw Error("wall " + std::to_string(id) + ": a prescribed motion needs a pose");
+  w.def.motion = WallMotion::Prescribed;
+  w.def.pose = std::move(pose);
+  if (impl_->prepared && impl_->step == 0) impl_->prepared = false;  // the t = 0 forces take the pose
 }
 
 void World::setMastic(MaterialId id, const MasticDef& mastic) {

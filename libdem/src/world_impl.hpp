@@ -342,6 +342,7 @@ static_assert(kClumpUnit % kDriftLanes == 0, "kDriftLanes must divide kClumpUnit
 struct World::Impl {
   WorldDef def;
   double dt = 0.0;
+  std::vector<WallPose> wall_poses;  ///< scratch of prescribeWalls
   double time = 0.0;
   std::int64_t step = 0;
   int threads = 1;
@@ -572,6 +573,7 @@ struct World::Impl {
 
   // walls (walls.cpp)
   void moveWalls();
+  void prescribeWalls(double at);
   void updateServos();
   double wallMoveBound(int w, const Vec3& lo, const Vec3& hi) const;
 

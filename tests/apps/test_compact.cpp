@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // clumpkit compact: bad mixtures exit 2 naming the field; a small gyratory run keeps the gradation's class
 // masses, compacts monotonically and reports air voids consistent with its height and volumes.
+#include <clumpkit/compact/compaction.hpp>
 #include "compact_support.hpp"
-#include "compaction.hpp"
 #include "support.hpp"
 
 #include <nlohmann/json.hpp>
@@ -63,17 +63,6 @@ TEST(Compact, BadMixturesExitTwoAndNameTheField) {
       {"overlap limit above one", "/max_overlap_ratio", [](json& m) { m["max_overlap_ratio"] = 1.5; }},
   };
   clumpkit::test::expectMixturesRefused("compact_bad", smallMixture(), cases);
-}
-
-TEST(Compact, InertialNumberOfAGyration) {
-  using clumpkit::app::gyrationShearRate;
-  using clumpkit::app::inertialNumber;
-  // tan(1.25 deg) = 0.0218201, turned once per period: 0.137100 / period.
-  EXPECT_NEAR(gyrationShearRate(1.25, 0.02), 6.85498, 1e-5);
-  EXPECT_NEAR(gyrationShearRate(1.25, 2.0), 0.0685498, 1e-7);  // the laboratory's 30 gyrations a minute
-  // 10 mm stones of 2650 kg/m^3 under 600 kPa: sqrt(p / rho) = 15.0471 m/s.
-  EXPECT_NEAR(inertialNumber(6.85498, 0.01, 600e3, 2650.0), 4.55568e-3, 1e-8);
-  EXPECT_NEAR(inertialNumber(0.0685498, 0.01, 600e3, 2650.0), 4.55568e-5, 1e-10);
 }
 
 TEST(Compact, GyratoryRunIsConsistent) {
@@ -184,7 +173,11 @@ TEST(Compact, GyratoryRunIsConsistent) {
   EXPECT_EQ(class_spheres, summary["spheres"].get<int>());
   EXPECT_GT(summary["wall_time_s"].get<double>(), 0.0);
   EXPECT_TRUE(summary["settled"]["came_to_rest"].get<bool>()) << summary["settled"].dump();
-  EXPECT_TRUE(summary["warnings"].empty()) << summary["warnings"].dump();
+  // The period study covers the film: without it the run says no period was found to converge.
+  ASSERT_EQ(summary["warnings"].size(), 1u) << summary["warnings"].dump();
+  EXPECT_NE(summary["warnings"][0].get<std::string>().find("no gyration period was found"),
+            std::string::npos);
+  EXPECT_NE(result.output.find("warning: no gyration period was found"), std::string::npos);
 
   // The air-void profile: 20 slices from the bottom platen to the top one, whose stone fractions average
   // to the specimen's solid fraction (a sampled estimate of the same volume), with the same air voids rule.

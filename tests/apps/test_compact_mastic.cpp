@@ -131,3 +131,65 @@ TEST(CompactFilm, ImpossibleVolumesAndBadFilmKeysExitTwo) {
   };
   clumpkit::test::expectMixturesRefused("compact_film_bad", filmMixture(), cases);
 }
+
+// A film gyration reports the dimensionless groups of its regime (the viscous number from the mastic's
+// viscosity scaled to the simulated period, the stiffness number from the stones' contact), and one much
+// faster than the period study covers says so on stderr and in summary.json.
+TEST(CompactFilm, FastGyrationReportsItsRegimeAndWarns) {
+  const auto dir = scratchDir("compact_film_fast");
+  json mixture = filmMixture();
+  mixture["procedure"]["gyrations"] = 1;
+  mixture["procedure"]["n_ini"] = 1;
+  mixture["procedure"]["n_des"] = 1;
+  mixture["procedure"]["n_max"] = 1;
+  mixture["procedure"]["period_s"] = 0.004;
+  const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  const json summary = json::parse(clumpkit::test::readFile(dir / "out" / "summary.json"));
+  const json& scaling = summary["time_scaling"];
+  // tan(1.25 deg) 2 pi / 0.004 s = 34.2749 / s; 1000 Pa s at the laboratory's 2 s is 2 Pa s at 0.004 s.
+  const double rate = 34.2749, pressure = 600e3;
+  EXPECT_NEAR(scaling["viscous_number"].get<double>(), 1000.0 * 0.004 / 2.0 * rate / pressure, 1e-9);
+  const double size_m = summary["inertial_number"]["stone_size_mm"].get<double>() * 1e-3;
+  EXPECT_NEAR(scaling["stiffness_number"].get<double>(),
+              mixture["stone"]["normal_stiffness"].get<double>() / (pressure * size_m), 1e-9);
+  EXPECT_NEAR(scaling["inertial_number"].get<double>(), rate * size_m / std::sqrt(pressure / 2650.0), 1e-6);
+  EXPECT_GT(scaling["inertial_number"].get<double>(), scaling["studied_inertial_numbers"][1].get<double>());
+  bool warned = false;
+  for (const auto& w : summary["warnings"])
+    warned = warned || w.get<std::string>().find("inertial number") != std::string::npos;
+  EXPECT_TRUE(warned) << summary["warnings"].dump();
+  EXPECT_NE(result.output.find("warning: the gyration's inertial number"), std::string::npos)
+      << result.output;
+}
+
+// The settling does not depend on the gyration period, a film's included (its viscosity takes the default
+// period's scale until the gyrations): a 0.01 s run from the specimen a 0.02 s run settled gives the same
+// compaction.csv, bit for bit, as a 0.01 s run from scratch.
+TEST(CompactFilm, SettledSpecimenDoesNotDependOnThePeriod) {
+  const auto dir = scratchDir("compact_film_settled");
+  json slow = filmMixture();
+  slow["procedure"]["gyrations"] = 1;
+  slow["procedure"]["n_ini"] = 1;
+  slow["procedure"]["n_des"] = 1;
+  slow["procedure"]["n_max"] = 1;
+  slow["procedure"]["period_s"] = 0.02;
+  json fast = slow;
+  fast["procedure"]["gyrations"] = 2;
+  fast["procedure"]["n_des"] = 2;
+  fast["procedure"]["n_max"] = 2;
+  fast["procedure"]["period_s"] = 0.01;
+  for (const char* sub : {"slow", "fresh", "from_slow"}) std::filesystem::create_directories(dir / sub);
+  const auto slow_run =
+      runClumpkit("compact " + writeMixture(dir / "slow", slow) + " -o " + (dir / "slow" / "out").string());
+  ASSERT_EQ(slow_run.exit_code, 0) << slow_run.output;
+  const auto fresh =
+      runClumpkit("compact " + writeMixture(dir / "fresh", fast) + " -o " + (dir / "fresh" / "out").string());
+  ASSERT_EQ(fresh.exit_code, 0) << fresh.output;
+  const auto resumed = runClumpkit("compact " + writeMixture(dir / "from_slow", fast) + " -o " +
+                                   (dir / "from_slow" / "out").string() + " --resume " +
+                                   (dir / "slow" / "out" / "settled.bin").string());
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_EQ(clumpkit::test::readFile(dir / "from_slow" / "out" / "compaction.csv"),
+            clumpkit::test::readFile(dir / "fresh" / "out" / "compaction.csv"));
+}

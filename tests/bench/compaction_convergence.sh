@@ -3,11 +3,11 @@
 # Speed against error for `clumpkit compact`: %Gmm at N_ini, N_des and N_max of one mixture against the
 # gyration period (x1, x2, x4 of the mixture's), the time step (x0.5, through time_step_safety) and, with a
 # film mastic, its viscosity (x0.5 and x2: how much the calibrated value matters), with the wall time of
-# each run and the difference to the reference run (the slowest period) and, when the mixture names a
-# laboratory curve, to the laboratory at N_des.
-# Without a film the period runs start from the same settled specimen (--resume settled.bin, which lets the
-# procedure change). With one, each settles its own, since the film's viscosity is scaled by the period
-# while settling too; so do the time-step and viscosity runs, since both shape the specimen.
+# each run and, when the mixture names a laboratory curve, the difference to the laboratory at N_des.
+# The resumed runs skip the settling, so their wall times are the procedure's alone.
+# The period runs start from the same settled specimen (--resume settled.bin, which lets the procedure
+# change; the settling does not depend on the period, a film's included). The time-step and viscosity runs
+# settle their own, since both shape the specimen.
 #
 #   tests/bench/compaction_convergence.sh MIXTURE.json          2 threads, build/bin/clumpkit
 #   THREADS=1 OUT=/tmp/conv PERIODS="1 2" tests/bench/compaction_convergence.sh data/mixtures/tfhrc-control.json
@@ -54,7 +54,7 @@ first=""
 for x in $periods; do
   p=$(mul "$period" "$x")
   m=$(variant "period_x$x" ".procedure.period_s = $p")
-  if [ -z "$first" ] || [ "$film" = "film" ]; then
+  if [ -z "$first" ]; then
     s=$(run "period_x$x" "$m")
     first="$out/period_x$x/settled.bin"
   else

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // Walls: plane, disk and cylinder geometry, prescribed velocity and rotation, servo control to a target
-// force, wall force and work book-keeping, and poses driven by the application between steps.
+// force, wall force and work book-keeping, poses prescribed as functions of time, and poses driven by the
+// application between steps.
 #include <gtest/gtest.h>
 
 #include <clumpkit/dem/world.hpp>
@@ -19,11 +20,12 @@ struct Rig {
   dem::World world;
   dem::MaterialId mat;
   dem::ShapeId ball;
-  Rig(Vec3 g, double dt, double restitution = 1.0, double friction = 0.0)
+  Rig(Vec3 g, double dt, double restitution = 1.0, double friction = 0.0, int threads = 1)
       : world([&] {
           dem::WorldDef d;
           d.gravity = g;
           d.time_step = dt;
+          d.threads = threads;
           return d;
         }()) {
     dem::MaterialDef m;
@@ -244,4 +246,151 @@ TEST(Walls, ApplicationDrivenPoseIsFollowed) {
   }
   // Sphere squeezed: 5e-5 total overlap shared by the two walls.
   EXPECT_NEAR(rig.world.wall(1).force.z(), 1e5 * 2.5e-5, 0.05);
+}
+
+// A pose prescribed as a function of time moves the wall as the motion kinds with the same closed form do:
+// a piston at constant speed and a turntable, against WallMotion::Velocity and WallMotion::Rotation. The
+// two differ only in round-off (the kinds add dt a step, the pose takes the time itself).
+TEST(Walls, PrescribedPoseMovesAsTheMotionKindsDo) {
+  auto piston = [](bool prescribed) {
+    Rig rig(Vec3::Zero(), 2e-6);
+    dem::WallDef w;
+    w.point = Vec3(0, 0, -0.001);
+    if (prescribed) {
+      w.motion = dem::WallMotion::Prescribed;
+      w.pose = [](double t, const std::vector<dem::WallState>&) {
+        dem::WallPose p;
+        p.point = Vec3(0, 0, -0.001 + 0.5 * t);
+        p.velocity = Vec3(0, 0, 0.5);
+        return p;
+      };
+    } else {
+      w.motion = dem::WallMotion::Velocity;
+      w.velocity = Vec3(0, 0, 0.5);
+    }
+    rig.wall(w);
+    rig.add(Vec3(0, 0, kR + 1e-4));
+    rig.run(4000);
+    return std::make_pair(rig.world.velocity(0), rig.world.energy().wall_work);
+  };
+  const auto [v_kind, work_kind] = piston(false);
+  const auto [v_pose, work_pose] = piston(true);
+  EXPECT_NEAR(v_pose.z(), 1.0, 5e-3);
+  EXPECT_LT((v_pose - v_kind).norm(), 1e-9);
+  EXPECT_NEAR(work_pose, work_kind, 1e-9 * work_kind);
+
+  auto table = [](bool prescribed) {
+    Rig rig(Vec3(0, 0, -9.81), 5e-6, 0.5, 0.5);
+    dem::WallDef w;
+    if (prescribed) {
+      w.motion = dem::WallMotion::Prescribed;
+      w.pose = [](double, const std::vector<dem::WallState>&) {
+        dem::WallPose p;
+        p.angular_velocity = Vec3(0, 0, 2.0);
+        return p;
+      };
+    } else {
+      w.motion = dem::WallMotion::Rotation;
+      w.angular_velocity = Vec3(0, 0, 2.0);
+    }
+    rig.wall(w);
+    rig.add(Vec3(0.1, 0, kR - 1e-6));
+    rig.run(20000);
+    return rig.world.position(0);
+  };
+  const Vec3 x_kind = table(false), x_pose = table(true);
+  EXPECT_GT(x_pose.y(), 1e-4);                 // dragged along omega x r
+  EXPECT_LT((x_pose - x_kind).norm(), 1e-12);  // the first half kick too feels the turning table
+
+  // The pose holds at the end of each step, when the forces act, and the normal comes out normalised.
+  Rig tilt(Vec3::Zero(), 1e-3);
+  dem::WallDef plane;
+  plane.motion = dem::WallMotion::Prescribed;
+  plane.pose = [](double t, const std::vector<dem::WallState>&) {
+    dem::WallPose p;
+    p.normal = 3.0 * Vec3(0, -std::sin(0.5 * t), std::cos(0.5 * t));
+    p.angular_velocity = Vec3(0.5, 0, 0);
+    return p;
+  };
+  tilt.wall(plane);
+  tilt.add(Vec3(0, 0, 1));
+  tilt.run(1000);
+  const double angle = 0.5 * tilt.world.time();
+  EXPECT_LT((tilt.world.wall(0).normal - Vec3(0, -std::sin(angle), std::cos(angle))).norm(), 1e-15);
+}
+
+// A pose may follow another wall (a gyratory mould tilts about the mid-height under its servo platen): it is
+// given every wall as the step found them, so the walls' order and the thread count change nothing, and a
+// checkpoint resumes bit for bit once the pose is set again (and refuses a world that forgot it).
+TEST(Walls, PrescribedPoseFollowsAnotherWallInAnyOrderAndResumes) {
+  auto build = [](Rig& rig, bool follower_first) {
+    dem::WallDef floor, lid, follower;
+    rig.wall(floor);
+    lid.point = Vec3(0, 0, 2 * kR + 2e-3);
+    lid.normal = -Vec3::UnitZ();
+    lid.motion = dem::WallMotion::Servo;
+    lid.servo_target_force = 5.0;
+    lid.servo_gain = 0.3;
+    lid.servo_max_speed = 0.05;
+    const int lid_index = follower_first ? 2 : 1;
+    // A side wall that rocks about a point at half the lid's height.
+    follower.motion = dem::WallMotion::Prescribed;
+    follower.pose = [lid_index](double t, const std::vector<dem::WallState>& walls) {
+      dem::WallPose p;
+      p.point = Vec3(0.1, 0, 0.5 * walls[static_cast<size_t>(lid_index)].point.z());
+      p.normal = Vec3(-1, 0, std::sin(0.05 * std::sin(400.0 * t)));
+      return p;
+    };
+    if (follower_first) {
+      rig.wall(follower);
+      rig.wall(lid);
+    } else {
+      rig.wall(lid);
+      rig.wall(follower);
+    }
+    rig.add(Vec3(0, 0, kR));
+    rig.add(Vec3(0.1 - kR + 1e-5, 0, kR));  // touches the side wall
+  };
+  Rig a(Vec3::Zero(), 5e-6, 0.3), b(Vec3::Zero(), 5e-6, 0.3), threaded(Vec3::Zero(), 5e-6, 0.3, 0.0, 2);
+  build(a, false);
+  build(b, true);
+  build(threaded, false);
+  threaded.world.advance(20000);  // the fused runner: the walls move in its serial tail
+  std::stringstream checkpoint;
+  for (int i = 0; i < 20000; ++i) {
+    const double lid_before = a.world.wall(1).point.z();
+    a.world.step();
+    b.world.step();
+    if (i == 9999) a.world.saveCheckpoint(checkpoint);
+    // The follower sits at half the height the lid had when the step began.
+    ASSERT_EQ(a.world.wall(2).point.z(), 0.5 * lid_before);
+    ASSERT_EQ(a.world.wall(2).point, b.world.wall(1).point);
+    ASSERT_EQ(a.world.wall(2).normal, b.world.wall(1).normal);
+  }
+  EXPECT_EQ(a.world.position(1), b.world.position(1));
+  EXPECT_EQ(a.world.position(1), threaded.world.position(1));
+  EXPECT_EQ(a.world.wall(2).normal, threaded.world.wall(2).normal);
+  EXPECT_GT(a.world.velocity(1).norm(), 1e-3);  // the side wall pushed it
+  EXPECT_NEAR(a.world.wall(1).force.z(), 5.0, 0.05);
+
+  Rig resumed(Vec3::Zero(), 5e-6, 0.3);
+  build(resumed, false);
+  resumed.world.loadCheckpoint(checkpoint);
+  resumed.run(10000);
+  EXPECT_EQ(resumed.world.wall(2).point, a.world.wall(2).point);
+  EXPECT_EQ(resumed.world.position(0), a.world.position(0));
+  EXPECT_EQ(resumed.world.position(1), a.world.position(1));
+
+  Rig forgot(Vec3::Zero(), 5e-6, 0.3);
+  build(forgot, false);
+  forgot.world.wall(2).def.motion = dem::WallMotion::Fixed;
+  checkpoint.seekg(0);
+  EXPECT_THROW(forgot.world.loadCheckpoint(checkpoint), dem::Error);
+
+  Rig bad(Vec3::Zero(), 5e-6);
+  dem::WallDef empty;
+  empty.motion = dem::WallMotion::Prescribed;
+  EXPECT_THROW(bad.wall(empty), dem::Error);
+  const dem::WallId floor = bad.wall(dem::WallDef{});
+  EXPECT_THROW(bad.world.prescribeWallMotion(floor, nullptr), dem::Error);
 }

@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <iosfwd>
 #include <memory>
 #include <stdexcept>
@@ -123,7 +124,27 @@ struct ClumpDef {
 };
 
 enum class WallType { Plane, Disk, Cylinder };
-enum class WallMotion { Fixed, Velocity, Rotation, Servo };
+/// Fixed; Velocity: constant translation; Rotation: constant turn of the normal about `point`; Servo: holds
+/// a force; Prescribed: the pose is a function of time (WallDef::pose).
+enum class WallMotion { Fixed, Velocity, Rotation, Servo, Prescribed };
+
+struct WallState;
+
+/// Where a prescribed wall is at a time, and how fast it moves there: the contacts take the wall surface's
+/// velocity as velocity + angular_velocity x (x - point).
+struct WallPose {
+  Vec3 point = Vec3::Zero();
+  Vec3 normal = Vec3::UnitZ();  ///< normalised by the world
+  Vec3 velocity = Vec3::Zero();
+  Vec3 angular_velocity = Vec3::Zero();
+};
+
+/// A prescribed motion: the pose at `time` (s), given every wall's state before this step's motion (so a
+/// wall may follow another, as a gyratory mould tilts about the mid-height under a servo platen). Called
+/// once a step, on one thread, with the time the step ends at, when the step's forces act; it must depend
+/// only on its arguments (and constants) for a run to give the same bits on any thread count and after a
+/// checkpoint, and it must not throw (with threads it runs inside the parallel region).
+using WallPoseFunction = std::function<WallPose(double time, const std::vector<WallState>& walls)>;
 
 struct WallDef {
   WallType type = WallType::Plane;
@@ -139,6 +160,9 @@ struct WallDef {
   double servo_target_force = 0.0;
   double servo_gain = 0.5;       ///< alpha < 1 in PFC's G = alpha A / (k_n N_c dt)
   double servo_max_speed = 1.0;  ///< m/s cap
+  /// Prescribed: the pose as a function of time (MercuryDPM's prescribed position and orientation). Not
+  /// part of a checkpoint: a world rebuilt to load one sets it again.
+  WallPoseFunction pose;
 };
 
 /// Current state of a wall (pose may be driven by the application between steps).
@@ -277,6 +301,9 @@ class World {
 
   const WallState& wall(WallId id) const;
   WallState& wall(WallId id);  ///< applications may drive pose/velocity between steps
+  /// Gives wall `id` a prescribed motion from the next step on (throws Error for an empty function); its
+  /// pose and velocities then come from `pose` alone.
+  void prescribeWallMotion(WallId id, WallPoseFunction pose);
 
   EnergyReport energy() const;
   std::vector<ContactInfo> contacts() const;

@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-#include "specimen_lattice.hpp"
+#include "clumpkit/compact/specimen_lattice.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 using dem::Vec3;
 
@@ -190,4 +190,4 @@ MasticFill fillMastic(const LatticeSample& sample, double voidless_fraction) {
   return fill;
 }
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

@@ -4,7 +4,7 @@
 // pressures in kPa, times in s; the simulation itself runs in SI units.
 #pragma once
 
-#include "mixture.hpp"
+#include "clumpkit/compact/mixture.hpp"
 
 #include "clumpkit/dem/world.hpp"
 
@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 /// Settle: the poured specimen only (no platen load), e.g. to measure a loose packing.
 enum class ProcedureType { Gyratory, Static, Settle };
@@ -104,4 +104,4 @@ MixtureConfig loadMixture(const std::string& path);
 MixtureConfig parseMixture(const std::string& json_text, const std::string& file,
                            const std::string& base_dir);
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 /// Percent passing by sieve size, sieves in mm sorted from the largest down.
 struct Gradation {
@@ -55,4 +55,4 @@ std::vector<StoneSpec> sampleStones(const std::vector<SizeClass>& classes,
                                     const std::vector<LibraryShape>& library, double total_mass_g,
                                     double density_kg_m3, std::uint64_t seed);
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

@@ -1,14 +1,14 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-#include "mixture.hpp"
+#include "clumpkit/compact/mixture.hpp"
 
-#include "commands.hpp"
+#include "clumpkit/compact/error.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <sstream>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 namespace {
 
@@ -142,4 +142,4 @@ std::vector<StoneSpec> sampleStones(const std::vector<SizeClass>& classes,
   return stones;
 }
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 struct PlotSeries {
   std::string label;
@@ -27,4 +27,4 @@ std::string svgLinePlot(const std::vector<PlotSeries>& series, const PlotOptions
 std::string svgStackedPlots(const std::vector<std::vector<PlotSeries>>& panels,
                             const std::vector<PlotOptions>& options);
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-#include "progress.hpp"
+#include "clumpkit/compact/progress.hpp"
 
 #include <unistd.h>
 
 #include <cstdio>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 namespace {
 std::string formatDuration(double seconds) {
@@ -72,4 +72,4 @@ void Progress::finish(const std::string& extra) {
   std::fflush(stderr);
 }
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-#include "svg_plot.hpp"
+#include "clumpkit/compact/svg_plot.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 namespace {
 
@@ -206,4 +206,4 @@ std::string svgStackedPlots(const std::vector<std::vector<PlotSeries>>& panels,
   return document(std::max(width, 1), std::max(height, 1), body);
 }
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

@@ -1,13 +1,13 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-#include "volumetrics.hpp"
+#include "clumpkit/compact/volumetrics.hpp"
 
-#include "commands.hpp"
+#include "clumpkit/compact/error.hpp"
 
 #include <cmath>
 #include <cstdio>
 #include <string>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 SpecimenVolumes specimenVolumes(const MixtureConfig& config, double stone_mass_g, double stone_volume_mm3) {
   SpecimenVolumes v;
@@ -109,4 +109,4 @@ void validateMixtureVolumes(const MixtureConfig& config, bool gsb_given) {
   }
 }
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

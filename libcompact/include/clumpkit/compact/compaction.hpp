@@ -2,13 +2,13 @@
 // Specimen preparation and laboratory compaction (static pressing, Superpave gyratory) of clump mixtures.
 #pragma once
 
-#include "mixture_config.hpp"
-#include "volumetrics.hpp"
+#include "clumpkit/compact/mixture_config.hpp"
+#include "clumpkit/compact/volumetrics.hpp"
 
 #include <string>
 #include <vector>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 /// One row of compaction.csv (per gyration, or per load step for static pressing).
 struct CompactionRow {
@@ -41,7 +41,8 @@ struct CompactionOptions {
 /// Runs the whole job (library, stones, placement, settling, compaction, outputs) and returns the rows.
 std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const CompactionOptions& options);
 
-/// The default shape library: data/stones of the source tree or share/clumpkit/stones of an install.
+/// The default shape library: share/clumpkit/stones of the install this library belongs to, or data/stones
+/// of the source tree it was built from.
 std::string defaultShapeLibrary();
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

@@ -3,7 +3,7 @@
 // field, and that reject unknown keys (a typo in a key is a bug in the input, not a default).
 #pragma once
 
-#include "commands.hpp"
+#include "clumpkit/compact/error.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 class JsonReader {
  public:
@@ -93,4 +93,4 @@ class JsonReader {
   mutable std::set<std::string> used_;
 };
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

@@ -2,7 +2,7 @@
 // The specimen lattice against closed forms: a sphere's and a lens-shaped union's volume fraction of a
 // cylinder, the thickness of a film that holds a given volume around a sphere ((4/3) pi ((r + t)^3 - r^3)),
 // a tilted region, a film that cannot fit, and the same result on one and two threads.
-#include "specimen_lattice.hpp"
+#include <clumpkit/compact/specimen_lattice.hpp>
 
 #include <gtest/gtest.h>
 
@@ -10,11 +10,11 @@
 
 namespace {
 
-using clumpkit::app::fillMastic;
-using clumpkit::app::LatticeSample;
-using clumpkit::app::latticeSpacing;
-using clumpkit::app::sampleLattice;
-using clumpkit::app::SpecimenRegion;
+using clumpkit::compact::fillMastic;
+using clumpkit::compact::LatticeSample;
+using clumpkit::compact::latticeSpacing;
+using clumpkit::compact::sampleLattice;
+using clumpkit::compact::SpecimenRegion;
 namespace dem = clumpkit::dem;
 using dem::Vec3;
 

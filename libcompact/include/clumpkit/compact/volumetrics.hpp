@@ -3,9 +3,9 @@
 // laboratory reports from it: %Gmm, air voids, VMA and VFA (AASHTO R 35 terms).
 #pragma once
 
-#include "mixture_config.hpp"
+#include "clumpkit/compact/mixture_config.hpp"
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 /// Volumes of a specimen that do not change during compaction, mm^3 and g.
 struct SpecimenVolumes {
@@ -40,4 +40,4 @@ double looseFilmThicknessMm(const MixtureConfig& config);
 /// thicker than the finest stone.
 void validateMixtureVolumes(const MixtureConfig& config, bool gsb_given);
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

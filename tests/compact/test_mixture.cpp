@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // Gradations and stone sampling: presets, validation messages, and class masses against the gradation.
-#include "commands.hpp"
-#include "compaction.hpp"
-#include "mixture.hpp"
-#include "mixture_config.hpp"
+#include <clumpkit/compact/compaction.hpp>
+#include <clumpkit/compact/error.hpp>
+#include <clumpkit/compact/mixture.hpp>
+#include <clumpkit/compact/mixture_config.hpp>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -15,7 +16,7 @@
 #include <string>
 #include <vector>
 
-using namespace clumpkit::app;
+using namespace clumpkit::compact;
 
 TEST(Gradation, PresetsAreValidAndMonotone) {
   for (const char* name : {"superpave-12.5", "ac-13", "sma-13"}) {
@@ -118,54 +119,102 @@ TEST(Volumetrics, MasticAndVoidlessVolumesByHand) {
   EXPECT_NEAR(air_voids, 1.0 - 613779.35 / 785398.16, 1e-7);
 }
 
-// data/mixtures/tfhrc-control.json states facts taken from the laboratory data in ../shared: they must be
-// the data's own (the replicates' mean %Gmm at every N, the as-built gradation, Gmm and binder content).
-TEST(LaboratoryMixture, TfhrcControlStatesTheDataItCites) {
-  const std::filesystem::path lab = std::filesystem::path(CLUMPKIT_SHARED_DIR) / "data/lab/tfhrc_sgc";
-  if (!std::filesystem::exists(lab / "compaction_curves_20RAP.csv"))
-    GTEST_SKIP() << "the laboratory data (" << lab.string() << ") is not here";
-  const MixtureConfig m = loadMixture(CLUMPKIT_SOURCE_DIR "/data/mixtures/tfhrc-control.json");
-  auto rows = [](const std::filesystem::path& path) {
-    std::ifstream in(path);
-    std::vector<std::vector<std::string>> out;
-    for (std::string line; std::getline(in, line);) {
-      std::vector<std::string> cells;
-      std::stringstream s(line);
-      for (std::string cell; std::getline(s, cell, ',');) cells.push_back(cell);
-      out.push_back(cells);
-    }
-    return out;
-  };
-  const auto curve = rows(lab / "compaction_curves_20RAP.csv");
-  ASSERT_EQ(curve.size(), 52u);  // header and N = 0..50
-  ASSERT_EQ(m.laboratory.gyrations.size(), 51u);
-  for (size_t n = 0; n <= 50; ++n) {
-    const auto& r = curve[n + 1];
-    const double mean = (std::stod(r[1]) + std::stod(r[2]) + std::stod(r[3])) / 3.0;
-    EXPECT_EQ(m.laboratory.gyrations[n], static_cast<double>(n));
-    EXPECT_NEAR(m.laboratory.gmm_percent[n], mean, 0.005 + 1e-9) << "N = " << n;
+namespace {
+
+std::vector<std::vector<std::string>> csvRows(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::vector<std::vector<std::string>> out;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> cells;
+    std::stringstream s(line);
+    for (std::string cell; std::getline(s, cell, ',');) cells.push_back(cell);
+    out.push_back(cells);
   }
-  const auto grad = rows(lab / "gradations.csv");
+  return out;
+}
+
+std::filesystem::path labData() { return std::filesystem::path(CLUMPKIT_SHARED_DIR) / "data/lab/tfhrc_sgc"; }
+
+/// The gradation (column `grad_column` of gradations.csv), Gmm and binder content (column `jmf_column` of
+/// jmf.csv, the as-built one) that a TFHRC mixture file states, and the Gsb it back-calculates from the
+/// job mix formula's VMA and air voids (VMA = 1 - Gmb Ps / Gsb, Gmb = Gmm (1 - Va)), or, where that leaves
+/// more voids than the binder fills, the largest Gsb that Gmm and the binder allow (Ps / (1 / Gmm - Pb /
+/// Gb)).
+void expectTheDataOf(const MixtureConfig& m, size_t grad_column, size_t jmf_column) {
+  const auto grad = csvRows(labData() / "gradations.csv");
   size_t k = 0;
   for (size_t i = 1; i < grad.size(); ++i) {
     const double sieve = std::stod(grad[i][1]);
     if (sieve > m.gradation.sieves_mm.front()) continue;  // above the first sieve everything passes
     ASSERT_LT(k, m.gradation.sieves_mm.size());
     EXPECT_DOUBLE_EQ(m.gradation.sieves_mm[k], sieve);
-    EXPECT_NEAR(m.gradation.passing_percent[k], std::stod(grad[i][4]), 1e-9) << sieve << " mm";
+    EXPECT_NEAR(m.gradation.passing_percent[k], std::stod(grad[i][grad_column]), 1e-9) << sieve << " mm";
     ++k;
   }
   EXPECT_EQ(k, m.gradation.sieves_mm.size());
-  for (const auto& r : rows(lab / "jmf.csv")) {
-    if (r[0] == "Gmm") {
-      EXPECT_DOUBLE_EQ(m.volumetrics.gmm, std::stod(r[6]));  // the 20RAP as-built column
-    }
-    if (r[0] == "Pb (%)") {
-      EXPECT_DOUBLE_EQ(m.volumetrics.binder_percent, std::stod(r[6]));
-    }
+  double gmm = 0.0, pb = 0.0, va = 0.0, vma = 0.0;
+  for (const auto& r : csvRows(labData() / "jmf.csv")) {
+    if (r[0] == "Gmm") gmm = std::stod(r[jmf_column]);
+    if (r[0] == "Pb (%)") pb = std::stod(r[jmf_column]);
+    if (r[0] == "Va at Ndes (%)") va = std::stod(r[jmf_column]);
+    if (r[0] == "VMA (%)") vma = std::stod(r[jmf_column]);
   }
-  EXPECT_EQ(m.mould_diameter_mm, 150.0);
-  EXPECT_EQ(m.procedure.n_des, 50);
+  EXPECT_DOUBLE_EQ(m.volumetrics.gmm, gmm);
+  EXPECT_DOUBLE_EQ(m.volumetrics.binder_percent, pb);
+  const double ps = 1.0 - pb / 100.0;
+  const double gsb = std::min(gmm * (1.0 - va / 100.0) * ps / (1.0 - vma / 100.0),
+                              ps / (1.0 / gmm - pb / 100.0 / m.volumetrics.gb));
+  EXPECT_NEAR(m.volumetrics.gsb, gsb, 1e-3);
+  EXPECT_NEAR(m.stone.density, 1000.0 * m.volumetrics.gsb, 0.5);
+  // A 150 mm file's stones are those >= 2.36 mm of a 4,750 g specimen.
+  if (m.mould_diameter_mm == 150.0) {
+    ASSERT_EQ(m.gradation.sieves_mm[5], 2.36);
+    EXPECT_NEAR(m.specimen_mass_g, 4750.0 * ps * (1.0 - m.gradation.passing_percent[5] / 100.0), 0.05);
+  }
   EXPECT_NEAR(m.procedure.angle_deg, 1.16, 1e-12);
   EXPECT_NEAR(m.procedure.pressure_kpa, 600.0, 1e-12);
+}
+
+}  // namespace
+
+// The TFHRC mixture files state facts taken from the laboratory data in ../shared: they must be the data's
+// own (the control's replicates' mean %Gmm at every N, the 40RAP mixtures' as-built air voids at N_des, the
+// as-built gradations, Gmm and binder contents).
+TEST(LaboratoryMixture, TfhrcMixturesStateTheDataTheyCite) {
+  if (!std::filesystem::exists(labData() / "compaction_curves_20RAP.csv"))
+    GTEST_SKIP() << "the laboratory data (" << labData().string() << ") is not here";
+  const auto curve = csvRows(labData() / "compaction_curves_20RAP.csv");
+  ASSERT_EQ(curve.size(), 52u);  // header and N = 0..50
+  for (const char* name : {"tfhrc-control.json", "tfhrc-control-100mm.json"}) {
+    SCOPED_TRACE(name);
+    const MixtureConfig m = loadMixture(std::string(CLUMPKIT_SOURCE_DIR "/data/mixtures/") + name);
+    ASSERT_EQ(m.laboratory.gyrations.size(), 51u);
+    for (size_t n = 0; n <= 50; ++n) {
+      const auto& r = curve[n + 1];
+      const double mean = (std::stod(r[1]) + std::stod(r[2]) + std::stod(r[3])) / 3.0;
+      EXPECT_EQ(m.laboratory.gyrations[n], static_cast<double>(n));
+      EXPECT_NEAR(m.laboratory.gmm_percent[n], mean, 0.005 + 1e-9) << "N = " << n;
+    }
+    expectTheDataOf(m, 4, 6);  // the 20RAP columns
+  }
+  const MixtureConfig control = loadMixture(CLUMPKIT_SOURCE_DIR "/data/mixtures/tfhrc-control.json");
+  EXPECT_EQ(control.mould_diameter_mm, 150.0);
+  EXPECT_EQ(control.procedure.n_des, 50);
+  const struct {
+    const char* file;
+    size_t grad_column, jmf_column;
+  } rap[] = {{"tfhrc-40rap-b.json", 2, 2}, {"tfhrc-40rap-p.json", 3, 4}};
+  for (const auto& r : rap) {
+    SCOPED_TRACE(r.file);
+    const MixtureConfig m = loadMixture(std::string(CLUMPKIT_SOURCE_DIR "/data/mixtures/") + r.file);
+    expectTheDataOf(m, r.grad_column, r.jmf_column);
+    double va = 0.0;
+    for (const auto& row : csvRows(labData() / "jmf.csv"))
+      if (row[0] == "Va at Ndes (%)") va = std::stod(row[r.jmf_column]);
+    ASSERT_EQ(m.laboratory.gyrations.size(), 1u);
+    EXPECT_EQ(m.laboratory.gyrations[0], 50.0);
+    EXPECT_NEAR(m.laboratory.gmm_percent[0], 100.0 - va, 1e-9);
+    EXPECT_EQ(m.mould_diameter_mm, 150.0);
+    EXPECT_EQ(m.procedure.n_des, 50);
+  }
 }

@@ -10,7 +10,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 /// A cylinder about an axis (the mould's, tilted or not), cut by two horizontal planes. SI units.
 struct SpecimenRegion {
@@ -62,4 +62,4 @@ struct MasticFill {
 };
 MasticFill fillMastic(const LatticeSample& sample, double voidless_fraction);
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-#include "mixture_config.hpp"
+#include "clumpkit/compact/mixture_config.hpp"
 
+#include "clumpkit/compact/volumetrics.hpp"
 #include "json_reader.hpp"
-#include "volumetrics.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -12,7 +12,7 @@
 #include <functional>
 #include <sstream>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 namespace {
 
@@ -222,14 +222,7 @@ MixtureConfig parseMixture(const std::string& json_text, const std::string& file
       return std::string(hex);
     };
     nlohmann::json specimen = kept;
-    specimen.erase("procedure");
-    // A film's viscosity while settling is scaled by the gyration period: the settled specimen depends on it.
-    if (kept.contains("mastic") && kept["mastic"].is_object() &&
-        kept["mastic"].value("model", "") == "film") {
-      const nlohmann::json& p = kept.contains("procedure") ? kept["procedure"] : nlohmann::json::object();
-      specimen["film_period_s"] =
-          p.is_object() && p.contains("period_s") ? p["period_s"] : nlohmann::json(0.01);
-    }
+    specimen.erase("procedure");  // the settling does not depend on it (a film's included)
     c.specimen_fingerprint = hash(specimen);
     if (kept.contains("procedure") && kept["procedure"].is_object())
       for (const char* key : {"gyrations", "n_ini", "n_des", "n_max"}) kept["procedure"].erase(key);
@@ -362,4 +355,4 @@ MixtureConfig loadMixture(const std::string& path) {
   return parseMixture(text.str(), path, std::filesystem::path(path).parent_path().string());
 }
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

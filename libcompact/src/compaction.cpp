@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // The compaction job: shape library -> stone list -> placement in a tall mould -> settling under gravity ->
 // static pressing or gyratory compaction -> the curves and volumetrics a pavement lab reports.
-#include "compaction.hpp"
+#include "clumpkit/compact/compaction.hpp"
 
-#include "commands.hpp"
-#include "progress.hpp"
-#include "specimen_lattice.hpp"
-#include "svg_plot.hpp"
+#include "clumpkit/compact/error.hpp"
+#include "clumpkit/compact/gyratory.hpp"
+#include "clumpkit/compact/progress.hpp"
+#include "clumpkit/compact/specimen_lattice.hpp"
+#include "clumpkit/compact/svg_plot.hpp"
 
 #include "clumpkit/clump/generate.hpp"
 #include "clumpkit/clump/io.hpp"
@@ -20,14 +21,17 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <dlfcn.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <limits>
 #include <map>
@@ -36,7 +40,7 @@
 #include <stdexcept>
 #include <unordered_map>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 namespace fs = std::filesystem;
 using dem::Vec3;
@@ -477,7 +481,7 @@ struct StabilityCheck {
           << "from its checkpoint.bin or settled.bin with a larger max_overlap_ratio (at most 1)";
     }
     // Exit code 3, as `clumpkit run` stops a simulation; settled.bin and checkpoint.bin stay as written.
-    throw ExitCode{3, "compact stopped: " + msg.str()};
+    throw SimulationStopped("compact stopped: " + msg.str());
   }
 };
 
@@ -490,13 +494,18 @@ std::string csvNumber(double v) {
 }  // namespace
 
 std::string defaultShapeLibrary() {
+  // Found from this library's own file (an install keeps it in lib/ beside share/), then from the program's
+  // (a build tree's bin/), then in the source tree the build came from.
+  std::vector<fs::path> candidates;
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&defaultShapeLibrary), &info) != 0 && info.dli_fname != nullptr)
+    candidates.push_back(fs::path(info.dli_fname).parent_path() / "../share/clumpkit/stones");
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  for (const fs::path& candidate :
-       {exe.parent_path() / "../share/clumpkit/stones", exe.parent_path() / "../../data/stones",
-        fs::path(CLUMPKIT_DATA_DIR) / "stones"}) {
+  candidates.push_back(exe.parent_path() / "../share/clumpkit/stones");
+  candidates.push_back(exe.parent_path() / "../../data/stones");
+  for (const fs::path& candidate : candidates)
     if (fs::is_directory(candidate)) return fs::weakly_canonical(candidate).string();
-  }
   return (fs::path(CLUMPKIT_DATA_DIR) / "stones").string();
 }
 
@@ -539,13 +548,25 @@ struct CompactionCheckpoint {
 // header keeps the mastic film's gap, which changes during the run.
 // Version 9: the film is a cushion in parallel with the squeeze flow, with the fines' remoulding, and its
 // defaults changed: a specimen settled or compacted with the old film would go on with other physics.
-constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 9";
+// Version 10: the mould is a prescribed pose, held at the end of each step, with the tilt's growth in its
+// angular velocity: a gyratory checkpoint of the old motion would go on with another.
+constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 10";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
 constexpr const char* kSettledCheckpointFile = "settled.bin";
 constexpr double kPlatenMaxSpeed = 0.2;  ///< m/s: the servo platen's speed cap
 /// The usual upper bound of quasi-static deformation (GDR MiDi 2004).
 constexpr double kQuasiStaticInertialNumber = 1e-3;
+/// The film's gyration inertial numbers between which the period study found %Gmm at N_des within 0.5 of
+/// the calibrated default's (docs/formats/mixture.md, "Gyration speed"): outside them the curve moves with
+/// period_s by more than that, and the run says so.
+constexpr double kStudiedInertialNumberLow = 4.5e-3, kStudiedInertialNumberHigh = 9.1e-3;
+/// The time step, as a fraction of the stable estimate, of the convergence study: a coarser step was not
+/// shown to give the same curve.
+constexpr double kStudiedTimeStepSafety = 0.5;
 constexpr double kSeatMaxS = 1.0;  ///< s: longest hold for the platen to seat before the gyrations
+/// s: the gyration period whose film viscosity the settling, the seating and a static press use (the
+/// default period_s).
+const double kPreparationPeriod = ProcedureConfig{}.period_s;
 
 /// The servo platen carries its target force (95 %) and, for a dry skeleton (`at_rest`), has slowed below a
 /// tenth of its speed cap: the specimen holds the pressure, and gyrating may begin. A mix with a viscous
@@ -623,10 +644,12 @@ bool checkpointIsSettled(const std::string& path) {
   return j.is_object() && j.contains("stage") && j["stage"] == "settled";
 }
 
-/// Reads a checkpoint into `c` and `world` (built from the same mixture); throws InputError naming the
-/// file when it is missing, damaged, from another mixture or from another checkpoint format version.
+/// Reads a checkpoint into `c` and `world` (built from the same mixture), calling `before_world` with the
+/// header read just before the world's own state; throws InputError naming the file when it is missing,
+/// damaged, from another mixture or from another checkpoint format version.
 void readCompactionCheckpoint(const std::string& path, const MixtureConfig& config, CompactionCheckpoint* c,
-                              dem::World& world, dem::MaterialId film_material) {
+                              dem::World& world, dem::MaterialId film_material,
+                              const std::function<void(const CompactionCheckpoint&)>& before_world) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": --resume: cannot open the checkpoint");
   std::string magic, header;
@@ -684,6 +707,7 @@ void readCompactionCheckpoint(const std::string& path, const MixtureConfig& conf
       film.film_drainage = c->mastic_drainage;
       world.setMastic(film_material, film);
     }
+    before_world(*c);  // the walls' motions, which the world's checkpoint checks
     world.loadCheckpoint(in);
   } catch (const dem::Error& e) {
     throw InputError(path + ": --resume: " + e.what());
@@ -770,11 +794,14 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const bool film = config.mastic.film();
   // The film's viscosity at the simulation's rate: a gyration period_s long instead of the laboratory's
   // lab_period_s keeps the viscous number eta * shear rate / pressure of the laboratory
-  // (docs/formats/mixture.md, "Mastic").
+  // (docs/formats/mixture.md, "Mastic"). Settling and seating have speeds of their own (the fall, the
+  // platen's speed cap) that do not follow period_s: they take the scale of a kPreparationPeriod gyration,
+  // so every period gyrates the same seated specimen.
   const double viscosity_scale = film ? config.procedure.period_s / config.mastic.lab_period_s : 1.0;
+  const double preparation_viscosity_scale = film ? kPreparationPeriod / config.mastic.lab_period_s : 1.0;
   const double loose_film_m = film ? looseFilmThicknessMm(config) * kMm : 0.0;
   if (film) {
-    stone_def.mastic.film_viscosity = config.mastic.viscosity_pa_s * viscosity_scale;
+    stone_def.mastic.film_viscosity = config.mastic.viscosity_pa_s * preparation_viscosity_scale;
     stone_def.mastic.gap = std::max(2.0 * loose_film_m, 2.0 * stone_def.mastic.min_gap);
   }
   const dem::MaterialId stone_material = world.addMaterial(stone_def);
@@ -931,12 +958,30 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     p.def.motion = dem::WallMotion::Servo;
     p.def.servo_max_speed = kPlatenMaxSpeed;
   };
+  // The gyrations drive the mould as a prescribed pose: its axis tilted by the internal angle precesses
+  // about the vertical through the specimen's mid-height under the servo platen.
+  auto gyrateMould = [&](double start) {
+    GyratoryMotion gyration;
+    gyration.angle = config.procedure.angle_deg * M_PI / 180.0;
+    gyration.period = config.procedure.period_s;
+    gyration.start = start;
+    world.prescribeWallMotion(
+        mould_id, [gyration, platen_id](double t, const std::vector<dem::WallState>& w) {
+          const dem::WallState& platen = w[static_cast<size_t>(platen_id)];
+          dem::WallPose pose = gyration.mouldPose(t, 0.5 * platen.point.z());
+          pose.velocity = 0.5 * platen.velocity;  // the pivot follows the platen at half its speed
+          return pose;
+        });
+  };
   CompactionCheckpoint resumed;
   bool from_settled = false;  // settled.bin: skip the settling, then go on as a fresh run
   if (!options.resume.empty()) {
     from_settled = checkpointIsSettled(options.resume);
     if (!from_settled) servoPlaten();
-    readCompactionCheckpoint(options.resume, config, &resumed, world, film ? stone_material : -1);
+    readCompactionCheckpoint(options.resume, config, &resumed, world, film ? stone_material : -1,
+                             [&](const CompactionCheckpoint& c) {
+                               if (!c.settled_only && c.gyrations_done > 0) gyrateMould(c.gyration_start);
+                             });
     if (from_settled)
       std::fprintf(stderr, "compact: settled specimen from %s\n", options.resume.c_str());
     else
@@ -1130,6 +1175,8 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   const ProcedureConfig& proc = config.procedure;
   double gyration_start = 0.0;      // gyratory: simulated time at which the first gyration began, s
   nlohmann::json inertial_summary;  // gyratory: the gyration's inertial number and its parts
+  nlohmann::json time_scaling;      // gyratory: the dimensionless groups and the converged range
+  std::vector<std::string> scaling_warnings;
   if (proc.type == ProcedureType::Settle) {
     record(0);  // the poured specimen, the platen resting on its highest stone without load
   } else if (proc.type == ProcedureType::Static) {
@@ -1224,29 +1271,58 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
                    "the heights)\n",
                    inertial, rate, stone_size / kMm,
                    inertial < kQuasiStaticInertialNumber ? "below" : "above");
+      // The dimensionless groups that set the regime (docs/formats/mixture.md, "Gyration speed"): the
+      // inertial number, the stiffness number (contact stiffness against the pressure on a stone) and, with a
+      // film, the viscous number.
+      const double pressure = proc.pressure_kpa * 1e3;
+      // "auto" took its fraction of the estimate when the world was prepared; the estimate moves with the
+      // film's constants since.
+      const double step_ratio =
+          config.time_step > 0.0 ? world.timeStep() / world.stableTimeStep() : config.time_step_safety;
+      const double stiffness = config.stone.contact == dem::ContactLaw::Linear
+                                   ? config.stone.normal_stiffness / (pressure * stone_size)
+                                   : std::pow(config.stone.youngs_modulus / pressure, 2.0 / 3.0);
+      time_scaling = {{"inertial_number", inertial},
+                      {"studied_inertial_numbers", {kStudiedInertialNumberLow, kStudiedInertialNumberHigh}},
+                      {"stiffness_number", stiffness},
+                      {"time_step_over_stable", step_ratio},
+                      {"studied_time_step_over_stable_up_to", kStudiedTimeStepSafety}};
+      if (film)
+        time_scaling["viscous_number"] = config.mastic.viscosity_pa_s * viscosity_scale * rate / pressure;
+      if (!film)
+        scaling_warnings.push_back(
+            "no gyration period was found at which the curve of this mastic model stops moving with period_s "
+            "(the period study covers the film; docs/formats/mixture.md, \"Gyration speed\")");
+      else if (inertial < kStudiedInertialNumberLow || inertial > kStudiedInertialNumberHigh)
+        scaling_warnings.push_back("the gyration's inertial number " + csvNumber(inertial) + " is outside " +
+                                   csvNumber(kStudiedInertialNumberLow) + "-" +
+                                   csvNumber(kStudiedInertialNumberHigh) +
+                                   ", where the period study found %Gmm at N_des within 0.5 of the "
+                                   "calibrated default: here it moves "
+                                   "with period_s by more (docs/formats/mixture.md, \"Gyration speed\")");
+      if (step_ratio > kStudiedTimeStepSafety * (1.0 + 1e-9))
+        scaling_warnings.push_back("the time step is " + csvNumber(step_ratio) +
+                                   " of the stable estimate, above the " + csvNumber(kStudiedTimeStepSafety) +
+                                   " of the convergence study: the step may shape the result");
+      for (const auto& w : scaling_warnings) std::fprintf(stderr, "compact: warning: %s\n", w.c_str());
     }
     const auto steps_per_gyration = static_cast<std::int64_t>(std::ceil(proc.period_s / dt));
     const std::int64_t shear_every = std::max<std::int64_t>(1, steps_per_gyration / 8);  // 8 samples a turn
-    const double theta = proc.angle_deg * M_PI / 180.0, omega = 2.0 * M_PI / proc.period_s;
     Progress gyrate("gyratory", proc.gyrations, "gyrations");
     if (resuming) gyrate.resumeFrom(resumed.gyrations_done);
-    // The tilt is eased in over the first quarter gyration so the mould does not jerk the specimen.
-    const double t0 = checkpoint.gyration_start;
-    gyration_start = t0;
+    gyration_start = checkpoint.gyration_start;
+    gyrateMould(gyration_start);
+    if (film) {  // the film at the gyration's rate
+      dem::MasticDef def = world.material(stone_material).mastic;
+      const double eta = config.mastic.viscosity_pa_s * viscosity_scale;
+      if (def.film_viscosity != eta) {
+        def.film_viscosity = eta;
+        world.setMastic(stone_material, def);
+      }
+    }
     gyrations_mark = markNow();
     for (int g = resuming ? resumed.gyrations_done + 1 : 1; g <= proc.gyrations; ++g) {
       for (std::int64_t k = 0; k < steps_per_gyration; ++k) {
-        const double t = world.time() - t0;
-        const double ease = std::min(1.0, t / (0.25 * proc.period_s));
-        const double tilt = theta * ease;
-        const Vec3 axis(std::sin(tilt) * std::cos(omega * t), std::sin(tilt) * std::sin(omega * t),
-                        std::cos(tilt));
-        const Vec3 axis_rate =
-            Vec3(-std::sin(tilt) * std::sin(omega * t), std::sin(tilt) * std::cos(omega * t), 0.0) * omega;
-        dem::WallState& m = world.wall(mould_id);
-        m.point = Vec3(0, 0, 0.5 * world.wall(platen_id).point.z());
-        m.normal = axis.normalized();
-        m.angular_velocity = axis.cross(axis_rate);
         if (film && k % 512 == 0)
           setFilmGap(film_from + (film_to - film_from) * static_cast<double>(k) / steps_per_gyration);
         check(world.step(), "gyratory");
@@ -1377,6 +1453,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   summary["final_height_mm"] = last.height_mm;
   summary["warnings"] = nlohmann::json::array();
   if (!settle_warning.empty()) summary["warnings"].push_back(settle_warning);
+  for (const auto& w : scaling_warnings) summary["warnings"].push_back(w);
   if (last.air_voids < 0.0) {
     // The fines are counted in the volumetrics but take no room in the model, so a coarse skeleton whose
     // voids cannot hold them reports negative air voids: the real specimen would be taller.
@@ -1505,6 +1582,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
                          {"viscosity_pa_s", config.mastic.viscosity_pa_s},
                          {"simulated_viscosity_pa_s", eta},
                          {"viscosity_scale", viscosity_scale},
+                         {"preparation_viscosity_scale", preparation_viscosity_scale},
                          {"viscous_number", eta * rate / (proc.pressure_kpa * 1e3)},
                          {"modulus_kpa", config.mastic.modulus_kpa},
                          {"friction", config.mastic.friction},
@@ -1554,6 +1632,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   // The load ramp and the hold until the platen seated.
   if (gyratory) summary["seated_after_s"] = gyration_start - static_cast<double>(settled_at) * dt;
   if (!inertial_summary.is_null()) summary["inertial_number"] = inertial_summary;
+  if (!time_scaling.is_null()) summary["time_scaling"] = time_scaling;
   summary["simulated_time_s"] = world.time();
   summary["wall_time_s"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
@@ -1608,4 +1687,4 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   return rows;
 }
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-namespace clumpkit::app {
+namespace clumpkit::compact {
 
 class Progress {
  public:
@@ -32,4 +32,4 @@ class Progress {
   bool is_terminal_ = false;
 };
 
-}  // namespace clumpkit::app
+}  // namespace clumpkit::compact
