@@ -894,12 +894,15 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
   MasticFill last_fill;
   long long film_short = 0;               // measurements at which the film could not hold the mastic
   double film_from = 0.0, film_to = 0.0;  // m: the gap's ramp over the gyration under way
-  auto setFilmGap = [&](double gap) {
+  // One constant of the film changed between steps (a setMastic only when it changes: each forces a
+  // neighbour-list rebuild).
+  auto setFilm = [&](double dem::MasticDef::*constant, double value) {
     dem::MasticDef def = world.material(stone_material).mastic;
-    if (def.gap == gap) return;
-    def.gap = gap;
+    if (def.*constant == value) return;
+    def.*constant = value;
     world.setMastic(stone_material, def);
   };
+  auto setFilmGap = [&](double gap) { setFilm(&dem::MasticDef::gap, gap); };
   auto updateFilm = [&](double top, bool ramp = false) {
     if (!film) return;
     SpecimenRegion region;
@@ -917,16 +920,10 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     last_fill = fillMastic(sample, voidless_m3 / volume);
     if (!last_fill.fits) ++film_short;
     const double measured = std::max(2.0 * last_fill.thickness, 2.0 * stone_def.mastic.min_gap);
-    {
-      // Squeezed mastic drains into the air voids while they are interconnected; below that the films hold.
-      const double air = 1.0 - last_fill.filled_fraction;
-      dem::MasticDef def = world.material(stone_material).mastic;
-      const double drainage = std::clamp(air / config.mastic.interconnected_air_voids, 1e-3, 1.0);
-      if (drainage != def.film_drainage) {
-        def.film_drainage = drainage;
-        world.setMastic(stone_material, def);
-      }
-    }
+    // Squeezed mastic drains into the air voids while they are interconnected; below that the films hold.
+    const double air = 1.0 - last_fill.filled_fraction;
+    setFilm(&dem::MasticDef::film_drainage,
+            std::clamp(air / config.mastic.interconnected_air_voids, 1e-3, 1.0));
     if (ramp) {
       // Between gyrations the gap moves halfway to the measured one, and over the next gyration: a film set
       // at once to what a denser specimen needs pushes it apart at the next step, and the next measurement
@@ -1312,14 +1309,7 @@ std::vector<CompactionRow> runCompaction(const MixtureConfig& config, const Comp
     if (resuming) gyrate.resumeFrom(resumed.gyrations_done);
     gyration_start = checkpoint.gyration_start;
     gyrateMould(gyration_start);
-    if (film) {  // the film at the gyration's rate
-      dem::MasticDef def = world.material(stone_material).mastic;
-      const double eta = config.mastic.viscosity_pa_s * viscosity_scale;
-      if (def.film_viscosity != eta) {
-        def.film_viscosity = eta;
-        world.setMastic(stone_material, def);
-      }
-    }
+    if (film) setFilm(&dem::MasticDef::film_viscosity, config.mastic.viscosity_pa_s * viscosity_scale);
     gyrations_mark = markNow();
     for (int g = resuming ? resumed.gyrations_done + 1 : 1; g <= proc.gyrations; ++g) {
       for (std::int64_t k = 0; k < steps_per_gyration; ++k) {

@@ -14,11 +14,9 @@ namespace clumpkit::dem {
 // Prescribed walls take their pose at `at` from the states every wall had before, so a pose that follows
 // another wall does not depend on the order the walls were added in.
 void World::Impl::prescribeWalls(double at) {
-  bool any_prescribed = false;
-  for (const auto& w : walls) any_prescribed = any_prescribed || w.def.motion == WallMotion::Prescribed;
-  if (!any_prescribed) return;
   // A prescribed kind set on the state directly, without a pose, keeps the wall where it is.
   auto driven = [](const WallState& w) { return w.def.motion == WallMotion::Prescribed && w.def.pose; };
+  if (std::none_of(walls.begin(), walls.end(), driven)) return;
   wall_poses.resize(walls.size());
   for (size_t k = 0; k < walls.size(); ++k)
     if (driven(walls[k])) wall_poses[k] = walls[k].def.pose(at, walls);

@@ -89,6 +89,14 @@ json filmMixture() {
   return m;
 }
 
+/// A run of `n` gyrations that reports N_ini at 1 and N_des = N_max at n.
+void setGyrations(json& m, int n) {
+  m["procedure"]["gyrations"] = n;
+  m["procedure"]["n_ini"] = 1;
+  m["procedure"]["n_des"] = n;
+  m["procedure"]["n_max"] = n;
+}
+
 }  // namespace
 
 // Mixtures whose volumes cannot exist, and film keys out of place, exit 2 before anything is written and
@@ -138,10 +146,7 @@ TEST(CompactFilm, ImpossibleVolumesAndBadFilmKeysExitTwo) {
 TEST(CompactFilm, FastGyrationReportsItsRegimeAndWarns) {
   const auto dir = scratchDir("compact_film_fast");
   json mixture = filmMixture();
-  mixture["procedure"]["gyrations"] = 1;
-  mixture["procedure"]["n_ini"] = 1;
-  mixture["procedure"]["n_des"] = 1;
-  mixture["procedure"]["n_max"] = 1;
+  setGyrations(mixture, 1);
   mixture["procedure"]["period_s"] = 0.004;
   const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
   ASSERT_EQ(result.exit_code, 0) << result.output;
@@ -169,15 +174,10 @@ TEST(CompactFilm, FastGyrationReportsItsRegimeAndWarns) {
 TEST(CompactFilm, SettledSpecimenDoesNotDependOnThePeriod) {
   const auto dir = scratchDir("compact_film_settled");
   json slow = filmMixture();
-  slow["procedure"]["gyrations"] = 1;
-  slow["procedure"]["n_ini"] = 1;
-  slow["procedure"]["n_des"] = 1;
-  slow["procedure"]["n_max"] = 1;
+  setGyrations(slow, 1);
   slow["procedure"]["period_s"] = 0.02;
-  json fast = slow;
-  fast["procedure"]["gyrations"] = 2;
-  fast["procedure"]["n_des"] = 2;
-  fast["procedure"]["n_max"] = 2;
+  json fast = filmMixture();
+  setGyrations(fast, 2);
   fast["procedure"]["period_s"] = 0.01;
   for (const char* sub : {"slow", "fresh", "from_slow"}) std::filesystem::create_directories(dir / sub);
   const auto slow_run =

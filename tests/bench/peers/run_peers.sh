@@ -18,7 +18,7 @@
 #                             for Yade and clumpkit, OpenMPI mpi_yield_when_idle 1): on a machine shared with
 #                             other jobs, spinning barriers made 2-thread runs 5-50x slower than 1 thread
 #     --first-rep K           number the repetitions from K (to add repetitions in a later invocation)
-#     --report [SESSION|all]  only print the table from results.csv (all sessions, or one) and exit
+#     --report [RUN|all]  only print the table from results.csv (all runs, or one) and exit
 # Output: one table on stdout; every run in $OUT/results.csv (default build/bench/peers/), run folders under
 # $OUT/runs/, generated scenes under $OUT/scenes/, dense beds cached as $OUT/beds/bed_N<N>.json.
 set -euo pipefail
@@ -117,14 +117,14 @@ steps_for() { # code variant n (a code's "-" reads as "_": STEPS_clumpkit_auto)
 mkdir -p "$OUT/scenes" "$OUT/beds" "$OUT/runs"
 CSV=$OUT/results.csv
 if [ ! -f "$CSV" ]; then
-  echo "session,date,code,version,variant,clumps,spheres,threads,parallel,steps,rep,loop_s,wall_s,sphere_steps_per_s,peak_rss_mb,contacts_sphere_sphere,contacts_sphere_wall,mass_convention,status,cpu_s,load1,loop_cpu_share,sphere_steps_per_cpu_s,core_round_trip_ns" > "$CSV"
+  echo "run,date,code,version,variant,clumps,spheres,threads,parallel,steps,rep,loop_s,wall_s,sphere_steps_per_s,peak_rss_mb,contacts_sphere_sphere,contacts_sphere_wall,mass_convention,status,cpu_s,load1,loop_cpu_share,sphere_steps_per_cpu_s,core_round_trip_ns" > "$CSV"
 elif ! head -1 "$CSV" | grep -q core_round_trip_ns; then
   sed -i '1s/$/,core_round_trip_ns/' "$CSV"  # a results file from before the column: its rows leave it empty
 fi
 core_round_trip() { # ns, or empty without the probe or a second CPU
   [ -x "$CORE_LATENCY" ] && [ "$(nproc)" -ge 2 ] && "$CORE_LATENCY" 50000 2> /dev/null || true
 }
-SESSION=$(date +%Y%m%dT%H%M%S)
+RUN_ID=$(date +%Y%m%dT%H%M%S)
 
 # ---------------------------------------------------------------------------------------------- scenes
 state_file() { # variant n -> path of the state JSON (builds it, and the dense bed, if needed)
@@ -217,7 +217,7 @@ run_one() { # code variant n threads rep
       parallel="--threads $threads"
       if ! clumpkit_ready; then
         echo "clumpkit: not built ($CLUMPKIT run unavailable)"
-        echo "$SESSION,$(date -Is),clumpkit,,$variant,$n,$spheres,$threads,$parallel,$steps,$rep,,,,,,,$(convention clumpkit),not built,,,,," >> "$CSV"
+        echo "$RUN_ID,$(date -Is),clumpkit,,$variant,$n,$spheres,$threads,$parallel,$steps,$rep,,,,,,,$(convention clumpkit),not built,,,,," >> "$CSV"
         return
       fi
       [ "$PASSIVE" = 1 ] && parallel="$parallel passive"
@@ -277,14 +277,14 @@ run_one() { # code variant n threads rep
   local rate="" crate=""
   [ -n "$loop" ] && rate=$(python3 -c "print(f'{$spheres * $steps / $loop:.4g}')")
   [ -n "$rate" ] && [ -n "$share" ] && crate=$(python3 -c "print(f'{$rate / $share:.4g}')")
-  echo "$SESSION,$(date -Is),$code,$(version "$code"),$variant,$n,$spheres,$threads,$parallel,$steps,$rep,$loop,$wall,$rate,$rss,$ss,$sw,$(convention "$code"),$status,$cpu,$load1,$share,$crate,$round_trip" >> "$CSV"
+  echo "$RUN_ID,$(date -Is),$code,$(version "$code"),$variant,$n,$spheres,$threads,$parallel,$steps,$rep,$loop,$wall,$rate,$rss,$ss,$sw,$(convention "$code"),$status,$cpu,$load1,$share,$crate,$round_trip" >> "$CSV"
   printf '%-8s N=%-5s %-9s t=%s steps=%-6s loop %8ss  %9s sphere-steps/s (%s per CPU s, share %s)  %7s MB  contacts %s+%s  load %s  CPU round trip %s ns  %s\n' \
     "$variant" "$n" "$code" "$threads" "$steps" "${loop:--}" "${rate:--}" "${crate:--}" "${share:--}" "${rss:--}" "${ss:--}" "${sw:--}" "$load1" "${round_trip:--}" "$status" >&2
 }
 
 # ---------------------------------------------------------------------------------------------- table
-print_table() { # [session]: best repetition per (variant, N, code, threads) from results.csv
-  echo "Peer benchmark table ($CSV${1:+, session $1}); $(nproc) cores; M = 1e6 sphere-steps/s, best of the"
+print_table() { # [run]: best repetition per (variant, N, code, threads) from results.csv
+  echo "Peer benchmark table ($CSV${1:+, run $1}); $(nproc) cores; M = 1e6 sphere-steps/s, best of the"
   echo "repetitions (range in brackets); loop = the code's own step-loop timer; share = CPU time / (loop time x"
   echo "threads); M/CPU s = M / share (the comparable figure when other jobs share the machine); mass = clump"
   echo "mass convention; load = 1-minute load average at the end of the run; rt = round trip of a cache line"
@@ -293,7 +293,8 @@ print_table() { # [session]: best repetition per (variant, N, code, threads) fro
 import csv, sys
 groups = {}
 for row in csv.DictReader(open(sys.argv[1])):
-    if sys.argv[2] and row["session"] != sys.argv[2]:
+    # The run id is the first column, whatever an older file named it.
+    if sys.argv[2] and next(iter(row.values())) != sys.argv[2]:
         continue
     key = (row["variant"], int(row["clumps"]), row["code"], int(row["threads"]))
     groups.setdefault(key, []).append(row)
@@ -347,5 +348,5 @@ for variant in $VARIANTS; do
 done
 
 echo
-print_table "$SESSION"
-echo "results appended to $CSV (session $SESSION)"
+print_table "$RUN_ID"
+echo "results appended to $CSV (run $RUN_ID)"
