@@ -3,8 +3,7 @@
 // (Mechanics of Asphalt, ch. 11; Superpave practice): more binder compacts more easily; a more viscous or a
 // stiffer mastic (a colder mix), or stiffer stone contacts, make it harder to compact; cubical stones
 // compact more easily than flat and elongated ones. Each compares %Gmm at N_des, measured on the
-// simulated geometry with the mastic film taking its room. Two mastic trends are disabled: the model does not
-// yet reproduce them, and each says what it measured.
+// simulated geometry with the mastic film taking its room.
 #include "compact_support.hpp"
 #include "support.hpp"
 
@@ -68,29 +67,45 @@ TEST(CompactTrends, SlowMoreBinderCompactsMoreEasily) {
   EXPECT_GT(gain(b), gain(a)) << "lean " << gain(a) << ", rich " << gain(b);
 }
 
-// With a mastic rich enough (40 % of the aggregate below the cut-off) that the stones float in it and the
-// films carry the load.
-// Disabled: the film model does not yet do this for the right reason. The viscous mix (1e5 Pa s) ends at
-// 89.2 %Gmm and the fluid one (100 Pa s) at 99.45, but the viscous one seats at 94.4 and loses 5.2 %Gmm over
-// the gyrations: the comparison holds, the physics does not.
-TEST(CompactTrends, DISABLED_SlowMoreViscousMasticCompactsLess) {
-  auto rich = [](json& m, double eta) {
-    m["gradation"] = {{"sieves_mm", {9.5, 6.3, 4.75, 2.36}}, {"passing_percent", {100, 70, 40, 20}}};
-    m["mastic"]["viscosity_pa_s"] = eta;
+// A colder mix: its mastic is stiffer and more viscous, and compacts less. On the calibrated control
+// mixture (data/mixtures/tfhrc-control-100mm.json, real stones, 6 gyrations), against its own defaults:
+// a film cushion four times as stiff (E_f 100 MPa) gives less under the platen and under the gyrations, so
+// the specimen seats looser and gains less per gyration; a film ten times as viscous (1e4 Pa s at the
+// laboratory's rate) resists the squeeze and the sliding, and ends lower at N_des. (On the spheres of
+// filmMixture() neither held for the right reason: a specimen a few spheres high seats on its films.)
+TEST(CompactTrends, SlowStifferOrMoreViscousMasticCompactsLess) {
+  const fs::path control = clumpkit::test::sourceDir() / "data" / "mixtures" / "tfhrc-control-100mm.json";
+  std::ifstream control_file(control);
+  json base = json::parse(control_file);
+  base["shapes"] = (clumpkit::test::sourceDir() / "data" / "stones").string();
+  base["procedure"]["gyrations"] = 6;
+  base["procedure"]["n_des"] = 6;
+  base["procedure"]["n_max"] = 6;
+  base["output"]["vtu"] = false;
+  json stiff = base, viscous = base;
+  stiff["mastic"]["modulus_kpa"] = 4.0 * 25000.0;
+  viscous["mastic"]["viscosity_pa_s"] = 10.0 * 1000.0;
+  // The same stones in every run: the shape library is converted once, its cache (keyed by mesh, fidelity
+  // and seed) copied to the other runs.
+  const fs::path root = scratchDir("trend_cold");
+  auto run = [&](const std::string& name, const json& mixture) {
+    const fs::path dir = root / name;
+    fs::create_directories(dir / "out");
+    if (name != "base")
+      fs::copy(root / "base" / "out" / "shape_cache", dir / "out" / "shape_cache",
+               fs::copy_options::recursive);
+    const auto result =
+        runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
+    EXPECT_EQ(result.exit_code, 0) << name << ": " << result.output;
+    std::ifstream in(dir / "out" / "summary.json");
+    return json::parse(in);
   };
-  const auto [a, b] = compactBoth(
-      "trend_viscosity", [&](json& m) { rich(m, 100); }, [&](json& m) { rich(m, 1e5); });
-  EXPECT_LT(gmmAtNdes(b), gmmAtNdes(a) - 0.5);
-}
-
-// Disabled: the film model does not yet do this. With the fines' remoulding the stiff film (50 MPa) reached
-// 63.99 %Gmm at N_des and the soft one (0.5 MPa) 63.76; the stiff one also seated denser (59.67 against
-// 58.32).
-TEST(CompactTrends, DISABLED_SlowStifferMasticCompactsLess) {
-  const auto [a, b] = compactBoth(
-      "trend_mastic", [](json& m) { m["mastic"]["modulus_kpa"] = 500; },
-      [](json& m) { m["mastic"]["modulus_kpa"] = 50000; });
-  EXPECT_LT(gmmAtNdes(b), gmmAtNdes(a) - 0.5) << "soft " << gmmAtNdes(a) << ", stiff " << gmmAtNdes(b);
+  const json a = run("base", base), b = run("stiff", stiff), c = run("viscous", viscous);
+  auto seated = [](const json& summary) { return summary["gmm_percent"]["seated"].get<double>(); };
+  EXPECT_LT(gmmAtNdes(b), gmmAtNdes(a) - 0.5) << "default " << gmmAtNdes(a) << ", stiff " << gmmAtNdes(b);
+  EXPECT_LT(seated(b), seated(a)) << "default " << seated(a) << ", stiff " << seated(b);
+  EXPECT_LT(gmmAtNdes(b) - seated(b), gmmAtNdes(a) - seated(a));
+  EXPECT_LT(gmmAtNdes(c), gmmAtNdes(a) - 0.5) << "default " << gmmAtNdes(a) << ", viscous " << gmmAtNdes(c);
 }
 
 TEST(CompactTrends, SlowStifferStoneContactsCompactLess) {

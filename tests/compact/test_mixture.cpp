@@ -166,10 +166,13 @@ void expectTheDataOf(const MixtureConfig& m, size_t grad_column, size_t jmf_colu
                               ps / (1.0 / gmm - pb / 100.0 / m.volumetrics.gb));
   EXPECT_NEAR(m.volumetrics.gsb, gsb, 1e-3);
   EXPECT_NEAR(m.stone.density, 1000.0 * m.volumetrics.gsb, 0.5);
-  // A 150 mm file's stones are those >= 2.36 mm of a 4,750 g specimen.
+  // A 150 mm file's stones are those above its cut-off (a sieve of the gradation) of a 4,750 g specimen.
   if (m.mould_diameter_mm == 150.0) {
-    ASSERT_EQ(m.gradation.sieves_mm[5], 2.36);
-    EXPECT_NEAR(m.specimen_mass_g, 4750.0 * ps * (1.0 - m.gradation.passing_percent[5] / 100.0), 0.05);
+    const auto& sieves = m.gradation.sieves_mm;
+    const auto at = std::find(sieves.begin(), sieves.end(), m.cutoff_mm);
+    ASSERT_NE(at, sieves.end()) << "the cut-off is not a sieve of the gradation";
+    const double passing = m.gradation.passing_percent[static_cast<size_t>(at - sieves.begin())];
+    EXPECT_NEAR(m.specimen_mass_g, 4750.0 * ps * (1.0 - passing / 100.0), 0.05);
   }
   EXPECT_NEAR(m.procedure.angle_deg, 1.16, 1e-12);
   EXPECT_NEAR(m.procedure.pressure_kpa, 600.0, 1e-12);

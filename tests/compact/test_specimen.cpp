@@ -3,6 +3,8 @@
 // specimen's mass (spheres, whose volume is pi d^3 / 6), the poured column against the mould's geometry
 // (inside it, above the floor, no two member spheres closer than their grown radii), and the world built
 // from them (clumps numbered bottom to top, the walls where the mould puts them).
+#include "apps/compact_support.hpp"
+
 #include <clumpkit/compact/error.hpp>
 #include <clumpkit/compact/mixture_config.hpp>
 #include <clumpkit/compact/procedures.hpp>
@@ -22,24 +24,10 @@ using dem::Vec3;
 
 constexpr double kDensity = 2650.0;  // kg/m^3
 
-/// Two classes of 4.75-9.5 mm spheres, 12 g of them in a 30 mm mould: about 33 stones.
+/// The compact command tests' small mixture: two classes of 4.75-9.5 mm spheres, 12 g of them in a 30 mm
+/// mould (about 30 stones).
 compact::MixtureConfig sphereMixture() {
-  return compact::parseMixture(R"({
-    "gradation": {"sieves_mm": [9.5, 6.3, 4.75], "passing_percent": [100, 50, 0]},
-    "shapes": "spheres",
-    "cutoff_mm": 4.75,
-    "mould": {"diameter_mm": 30},
-    "specimen": {"mass_g": 12},
-    "stone": {"density": 2650, "normal_stiffness": 2e6, "tangential_stiffness": 1e6, "friction": 0.5,
-              "restitution": 0.3, "local_damping": 0.3},
-    "procedure": {"type": "gyratory", "gyrations": 6, "pressure_kpa": 600, "period_s": 0.02,
-                  "n_ini": 2, "n_des": 6, "n_max": 6},
-    "volumetrics": {"gmm": 2.45},
-    "settle": {"kinetic_energy_per_stone": 1e-7, "max_s": 0.15},
-    "output": {"vtu": false},
-    "seed": 3
-  })",
-                               "spheres.json", ".");
+  return compact::parseMixture(clumpkit::test::smallMixture().dump(), "spheres.json", ".");
 }
 
 /// An elongated stone: two overlapping spheres of radius r, their centres 2a apart along x.
@@ -187,9 +175,9 @@ TEST(Specimen, WorldHoldsThePouredStonesInTheMould) {
   EXPECT_FALSE(specimen.film.has_value());  // no mastic in this mixture
 }
 
-// The library's pieces end to end on a 33-stone specimen: it settles to rest below its poured column,
-// into a packing no denser than spheres can pack (0.74 of the cylinder up to its top), every stone inside
-// the mould and on or above the floor within a contact's overlap.
+// The library's pieces end to end on a specimen of about 30 stones: it settles to rest below its poured
+// column, into a packing no denser than spheres can pack (0.74 of the cylinder up to its top), every stone
+// inside the mould and on or above the floor within a contact's overlap.
 TEST(Specimen, SettlesBelowItsPouredColumn) {
   const compact::MixtureConfig config = sphereMixture();
   const compact::StoneList list = compact::prepareStones(config, "", 1);
