@@ -376,19 +376,30 @@ Pour pourStones(const std::vector<Stone>& stones, double mould_radius, double bo
   return pour;
 }
 
+namespace {
+
+// The film's viscosity at the simulation's rate: a gyration period_s long instead of the laboratory's
+// lab_period_s keeps the viscous number eta * shear rate / pressure of the laboratory
+// (docs/formats/mixture.md, "Mastic"). Settling and seating have speeds of their own (the fall, the
+// platen's speed cap) that do not follow period_s: they take the scale of a kPreparationPeriod gyration, so
+// every period gyrates the same seated specimen.
+double preparationViscosityScale(const MixtureConfig& config) {
+  return config.mastic.film() ? kPreparationPeriod / config.mastic.lab_period_s : 1.0;
+}
+
+/// The film on free stones, m ("film" mastic; else 0).
+double looseFilm(const MixtureConfig& config) {
+  return config.mastic.film() ? looseFilmThicknessMm(config) * kMm : 0.0;
+}
+
+}  // namespace
+
 dem::MaterialDef stoneMaterial(const MixtureConfig& config) {
   dem::MaterialDef stone = config.stone;
   stone.mastic = config.mastic.def;  // the fines and binder bond the stones (none by default)
   if (config.mastic.film()) {
-    // The film's viscosity at the simulation's rate: a gyration period_s long instead of the laboratory's
-    // lab_period_s keeps the viscous number eta * shear rate / pressure of the laboratory
-    // (docs/formats/mixture.md, "Mastic"). Settling and seating have speeds of their own (the fall, the
-    // platen's speed cap) that do not follow period_s: they take the scale of a kPreparationPeriod
-    // gyration, so every period gyrates the same seated specimen.
-    const double preparation_viscosity_scale = kPreparationPeriod / config.mastic.lab_period_s;
-    const double loose_film_m = looseFilmThicknessMm(config) * kMm;
-    stone.mastic.film_viscosity = config.mastic.viscosity_pa_s * preparation_viscosity_scale;
-    stone.mastic.gap = std::max(2.0 * loose_film_m, 2.0 * stone.mastic.min_gap);
+    stone.mastic.film_viscosity = config.mastic.viscosity_pa_s * preparationViscosityScale(config);
+    stone.mastic.gap = std::max(2.0 * looseFilm(config), 2.0 * stone.mastic.min_gap);
   }
   return stone;
 }
@@ -420,8 +431,8 @@ Specimen buildSpecimen(const MixtureConfig& config, const StoneList& list, int t
   dem::World& world = specimen.world;
   specimen.mould_radius = 0.5 * config.mould_diameter_mm * kMm;
   const bool film = config.mastic.film();
-  specimen.preparation_viscosity_scale = film ? kPreparationPeriod / config.mastic.lab_period_s : 1.0;
-  specimen.loose_film = film ? looseFilmThicknessMm(config) * kMm : 0.0;
+  specimen.preparation_viscosity_scale = preparationViscosityScale(config);
+  specimen.loose_film = looseFilm(config);
   const dem::MaterialDef stone_def = stoneMaterial(config);
   specimen.stone_material = world.addMaterial(stone_def);
   dem::MaterialDef wall_material = config.stone;
