@@ -28,6 +28,7 @@ option(BUILD_SHARED_LIBS "Build shared libraries" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(ClumpkitWarnings)
+include(ClumpkitLibrary)
 
 include(GNUInstallDirs)
 # Installed programs find the installed libraries without LD_LIBRARY_PATH.

@@ -1,15 +1,7 @@
 # libdem: rigid-clump dynamics. BSD-3-Clause; depends on Eigen (public), nlohmann_json and OpenMP (private).
 # It must never include or link the computational-geometry stack that libclump uses (tests/no_cgal checks).
-file(GLOB_RECURSE CLUMPKIT_DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(clumpkit_dem ${CLUMPKIT_DEM_SOURCES})
-add_library(clumpkit::dem ALIAS clumpkit_dem)
-set_target_properties(clumpkit_dem PROPERTIES OUTPUT_NAME clumpkit_dem EXPORT_NAME dem
-                                              VERSION ${PROJECT_VERSION}
-                                              SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
-target_include_directories(clumpkit_dem PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+clumpkit_add_library(dem)
 target_link_libraries(clumpkit_dem PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
-clumpkit_target_defaults(clumpkit_dem)
 # GCC compiles a shared library's functions as replaceable at load time (ELF interposition), so a call
 # from one to another in the same file goes through the PLT and is never inlined: perf showed the
 # per-clump helpers of the step (the drift, the placement of member spheres) called that way. No one

@@ -110,7 +110,9 @@ struct CompactionCheckpoint {
 // defaults changed: a specimen settled or compacted with the old film would go on with other physics.
 // Version 10: the mould is a prescribed pose, held at the end of each step, with the tilt's growth in its
 // angular velocity: a gyratory checkpoint of the old motion would go on with another.
-constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 10";
+// Version 11: during the gyrations the platen's speed cap is a strain per gyration
+// (max_strain_per_gyration), not 0.2 m/s: a checkpoint of the old cap would go on with another.
+constexpr const char* kCompactCheckpointMagic = "clumpkit-compact-checkpoint 11";
 constexpr const char* kCompactCheckpointFile = "checkpoint.bin";
 constexpr const char* kSettledCheckpointFile = "settled.bin";
 
@@ -255,10 +257,11 @@ void readCompactionCheckpoint(const std::string& path, const MixtureConfig& conf
 constexpr double kPlatenMaxSpeed = 0.2;  ///< m/s: the servo platen's speed cap
 /// The usual upper bound of quasi-static deformation (GDR MiDi 2004).
 constexpr double kQuasiStaticInertialNumber = 1e-3;
-/// The film's gyration inertial numbers between which the period study found %Gmm at N_des within 0.5 of
-/// the calibrated default's (docs/formats/mixture.md, "Gyration speed"): outside them the curve moves with
-/// period_s by more than that, and the run says so.
-constexpr double kStudiedInertialNumberLow = 4.5e-3, kStudiedInertialNumberHigh = 9.1e-3;
+/// The film's gyration inertial numbers between which the period study puts %Gmm at N_des within 0.5 of
+/// the calibrated default's, interpolated linearly in log period between the periods it ran
+/// (docs/formats/mixture.md, "Gyration speed"): outside them the curve moves with period_s by more than
+/// that, and the run says so.
+constexpr double kStudiedInertialNumberLow = 5.9e-3, kStudiedInertialNumberHigh = 1.2e-2;
 /// The time step, as a fraction of the stable estimate, of the convergence study: a coarser step was not
 /// shown to give the same curve.
 constexpr double kStudiedTimeStepSafety = 0.5;
@@ -286,6 +289,7 @@ GyratoryProcedure::Settings gyratorySettings(const MixtureConfig& config, double
   s.gyrations = config.procedure.gyrations;
   s.angle_deg = config.procedure.angle_deg;
   s.period_s = config.procedure.period_s;
+  s.max_strain_per_gyration = config.procedure.max_strain_per_gyration;
   s.start = start;
   if (config.mastic.film()) s.film_viscosity = config.mastic.viscosity_pa_s * viscosityScale(config);
   return s;
@@ -482,7 +486,8 @@ void describeTimeScaling(Run& run, const dem::World& world, const StoneList& sto
                       {"studied_inertial_numbers", {kStudiedInertialNumberLow, kStudiedInertialNumberHigh}},
                       {"stiffness_number", stiffness},
                       {"time_step_over_stable", step_ratio},
-                      {"studied_time_step_over_stable_up_to", kStudiedTimeStepSafety}};
+                      {"studied_time_step_over_stable_up_to", kStudiedTimeStepSafety},
+                      {"platen_max_strain_per_gyration", config.procedure.max_strain_per_gyration}};
   if (film)
     run.time_scaling["viscous_number"] =
         config.mastic.viscosity_pa_s * viscosityScale(config) * rate / pressure;
@@ -494,7 +499,7 @@ void describeTimeScaling(Run& run, const dem::World& world, const StoneList& sto
   else if (inertial < kStudiedInertialNumberLow || inertial > kStudiedInertialNumberHigh)
     warnings.push_back("the gyration's inertial number " + csvNumber(inertial) + " is outside " +
                        csvNumber(kStudiedInertialNumberLow) + "-" + csvNumber(kStudiedInertialNumberHigh) +
-                       ", where the period study found %Gmm at N_des within 0.5 of the "
+                       ", where the period study puts %Gmm at N_des within 0.5 of the "
                        "calibrated default: here it moves "
                        "with period_s by more (docs/formats/mixture.md, \"Gyration speed\")");
   if (step_ratio > kStudiedTimeStepSafety * (1.0 + 1e-9))
@@ -509,7 +514,6 @@ void describeTimeScaling(Run& run, const dem::World& world, const StoneList& sto
 /// checkpoint's gyration.
 void gyrate(Run& run, Compactor& compactor, RunRecorder& recorder, const StoneList& stones,
             double target_force) {
-  const ProcedureConfig& proc = run.config.procedure;
   dem::World& world = compactor.world;
   CompactionCheckpoint header;
   header.fingerprint = run.config.fingerprint;
@@ -524,7 +528,7 @@ void gyrate(Run& run, Compactor& compactor, RunRecorder& recorder, const StoneLi
   } else {
     SeatProcedure::Settings seat;
     seat.force = target_force;
-    seat.ramp_s = 0.25 * proc.period_s;
+    seat.ramp_s = 0.25 * kPreparationPeriod;  // a quarter gyration of the default: any period seats alike
     seat.max_s = kSeatMaxS;
     seat.require_rest = !compactor.film;
     const SeatResult seated = SeatProcedure(seat).run(compactor, &recorder);
@@ -747,6 +751,41 @@ void summariseGyrations(nlohmann::json& summary, const ProcedureConfig& proc,
                              {"height_mm", r.height_mm}};
 }
 
+/// A laboratory compactor holds its pressure in every gyration; the servo platen may fall behind, held by
+/// its speed cap while the specimen would consolidate faster, and then the curve lags. Names the gyrations
+/// whose mean pressure was below 95 % of the set one while the platen fell at its cap (within 2 %; empty
+/// if none): a shortfall with the platen below its cap is the servo's lag, not the cap's.
+std::string pressureHeldWarning(const ProcedureConfig& proc, const std::vector<CompactionRow>& rows) {
+  constexpr double kHeld = 0.95, kAtCap = 0.98;
+  int first = -1, last = -1, count = 0;
+  double lowest = proc.pressure_kpa;
+  for (size_t k = 1; k < rows.size(); ++k) {
+    const CompactionRow& r = rows[k];
+    const double cap_mm = proc.max_strain_per_gyration * rows[k - 1].height_mm;
+    if (r.gyration < 1 || !(r.platen_pressure_kpa < kHeld * proc.pressure_kpa) ||
+        !(rows[k - 1].height_mm - r.height_mm >= kAtCap * cap_mm))
+      continue;
+    if (first < 0) first = r.gyration;
+    last = r.gyration;
+    ++count;
+    lowest = std::min(lowest, r.platen_pressure_kpa);
+  }
+  if (count == 0) return "";
+  char span[96];
+  if (count == 1)
+    std::snprintf(span, sizeof span, "gyration %d", first);
+  else
+    std::snprintf(span, sizeof span, "%d gyrations between N = %d and %d", count, first, last);
+  char text[640];
+  std::snprintf(
+      text, sizeof text,
+      "the platen held less than 95 %% of %.0f kPa in %s (lowest %.0f kPa), falling at its speed cap "
+      "procedure.max_strain_per_gyration (%.3g of the height a gyration): the specimen would have "
+      "consolidated faster, and the curve lags there",
+      proc.pressure_kpa, span, lowest, proc.max_strain_per_gyration);
+  return text;
+}
+
 /// The simulated curve against the laboratory's at every count both have.
 nlohmann::json laboratorySummary(const MixtureConfig& config, const std::vector<CompactionRow>& rows) {
   const bool gyratory = config.procedure.type == ProcedureType::Gyratory;
@@ -862,7 +901,14 @@ void summariseSpecimen(nlohmann::json& summary, const Run& run, const Specimen& 
                         {"came_to_rest", run.came_to_rest},
                         {"core", coreJson(run.settled_core, run.settled_core_fraction)}};
   const bool gyratory = config.procedure.type == ProcedureType::Gyratory;
-  if (gyratory) summariseGyrations(summary, config.procedure, rows);
+  if (gyratory) {
+    summariseGyrations(summary, config.procedure, rows);
+    const std::string held = pressureHeldWarning(config.procedure, rows);
+    if (!held.empty()) {
+      std::fprintf(stderr, "compact: warning: %s\n", held.c_str());
+      summary["warnings"].push_back(held);
+    }
+  }
   summary["final_gmm_percent"] = last.gmm_percent;
   summary["final_vma"] = last.vma;
   summary["final_vfa"] = last.vfa;

@@ -169,6 +169,9 @@ ProcedureConfig parseProcedure(const JsonReader& r) {
     p.angle_deg = r.positive("angle_deg", p.angle_deg);
     if (p.angle_deg > 10.0) r.fail("angle_deg", "must be at most 10 degrees");
     p.period_s = r.positive("period_s", p.period_s);
+    p.max_strain_per_gyration = r.positive("max_strain_per_gyration", p.max_strain_per_gyration);
+    if (p.max_strain_per_gyration > 1.0)
+      r.fail("max_strain_per_gyration", "must be at most 1 (the whole height)");
     p.n_ini = r.wholeNumber("n_ini", p.n_ini);
     p.n_des = r.wholeNumber("n_des", p.n_des);
     p.n_max = r.wholeNumber("n_max", p.n_max);

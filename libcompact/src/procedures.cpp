@@ -240,6 +240,11 @@ std::string GyratoryProcedure::Settings::validate() const {
   if (problem.empty() && gyrations < 0)
     problem = "GyratoryProcedure: gyrations must be >= 0 (got " + std::to_string(gyrations) + ")";
   if (problem.empty() && !std::isfinite(start)) problem = "GyratoryProcedure: start must be a finite time";
+  if (problem.empty() && std::isnan(max_strain_per_gyration))
+    problem = "GyratoryProcedure: max_strain_per_gyration must be a number (<= 0 keeps the platen's cap)";
+  if (problem.empty() && max_strain_per_gyration > 1.0)
+    problem = "GyratoryProcedure: max_strain_per_gyration must be at most 1 (got " +
+              std::to_string(max_strain_per_gyration) + ")";
   return problem;
 }
 
@@ -281,7 +286,12 @@ std::vector<CompactionRow> GyratoryProcedure::run(Compactor& c, int done, Proced
   if (c.film && settings_.film_viscosity >= 0.0)
     c.film->set(world, &dem::MasticDef::film_viscosity, settings_.film_viscosity);
   std::vector<CompactionRow> rows;
+  const double platen_cap = world.wall(c.platen).def.servo_max_speed;
   for (int g = done + 1; g <= settings_.gyrations; ++g) {
+    // From the state at the gyration's start, so that a run going on from a checkpoint has the same cap.
+    if (settings_.max_strain_per_gyration > 0.0)
+      world.wall(c.platen).def.servo_max_speed =
+          settings_.max_strain_per_gyration * c.platenHeight() / settings_.period_s;
     for (std::int64_t k = 0; k < steps_per_gyration; ++k) {
       if (c.film && k % 512 == 0)
         c.film->setGap(world, c.film->from() + (c.film->target() - c.film->from()) * static_cast<double>(k) /
@@ -299,6 +309,7 @@ std::vector<CompactionRow> GyratoryProcedure::run(Compactor& c, int done, Proced
       observer->update(g, extra);
     }
   }
+  world.wall(c.platen).def.servo_max_speed = platen_cap;
   if (observer) observer->finish("");
   return rows;
 }

@@ -27,10 +27,6 @@ namespace {
 
 constexpr double kMm = 1e-3;  // metres per millimetre
 
-/// s: the gyration period whose film viscosity the settling, the seating and a static press use (the
-/// default period_s).
-const double kPreparationPeriod = ProcedureConfig{}.period_s;
-
 double lengthUnitInMetres(const std::string& units, const std::string& where) {
   if (units == "mm") return 1e-3;
   if (units == "cm") return 1e-2;

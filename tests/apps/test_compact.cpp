@@ -49,6 +49,10 @@ TEST(Compact, BadMixturesExitTwoAndNameTheField) {
       {"fractional count", "/procedure/n_ini", [](json& m) { m["procedure"]["n_ini"] = 2.5; }},
       {"n_des below n_ini", "/procedure/n_des", [](json& m) { m["procedure"]["n_des"] = 1; }},
       {"n_max below n_des", "/procedure/n_max", [](json& m) { m["procedure"]["n_max"] = 5; }},
+      {"platen cap above the height", "/procedure/max_strain_per_gyration",
+       [](json& m) { m["procedure"]["max_strain_per_gyration"] = 1.5; }},
+      {"no platen cap", "/procedure/max_strain_per_gyration",
+       [](json& m) { m["procedure"]["max_strain_per_gyration"] = 0; }},
       {"fractional load steps", "/procedure/load_steps",
        [](json& m) {
          m["procedure"] = {{"type", "static"}, {"load_steps", 0.5}};
@@ -210,6 +214,28 @@ TEST(Compact, GyratoryRunIsConsistent) {
     ASSERT_TRUE(tick_x.count("1") && tick_x.count("2") && tick_x.count("10")) << plot;
     EXPECT_NEAR((tick_x["2"] - tick_x["1"]) / (tick_x["10"] - tick_x["1"]), std::log10(2.0), 0.01) << plot;
   }
+}
+
+// A platen capped at a thousandth of the height a gyration cannot follow a loose specimen under 600 kPa:
+// the run says in which gyrations the pressure fell short, on stderr and in summary.json.
+TEST(Compact, PlatenHeldBackByItsSpeedCapWarns) {
+  const auto dir = scratchDir("compact_platen_cap");
+  json mixture = smallMixture();
+  mixture["procedure"]["gyrations"] = 2;
+  mixture["procedure"]["n_ini"] = 1;
+  mixture["procedure"]["n_des"] = 2;
+  mixture["procedure"]["n_max"] = 2;
+  mixture["procedure"]["max_strain_per_gyration"] = 1e-3;
+  const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  EXPECT_NE(result.output.find("warning: the platen held less than 95 % of 600 kPa in"), std::string::npos)
+      << result.output;
+  const json summary = json::parse(clumpkit::test::readFile(dir / "out" / "summary.json"));
+  EXPECT_EQ(summary["time_scaling"]["platen_max_strain_per_gyration"].get<double>(), 1e-3);
+  bool warned = false;
+  for (const auto& w : summary["warnings"])
+    warned = warned || w.get<std::string>().find("max_strain_per_gyration") != std::string::npos;
+  EXPECT_TRUE(warned) << summary["warnings"].dump();
 }
 
 // Settling that reaches settle.max_s before the stones come to rest goes on to the load, as asked, but
@@ -396,7 +422,7 @@ TEST(Compact, SettledSpecimenStartsAnyProcedure) {
 // stands 5 mm above its pressed height (21.2 mm after 0.06 s of a static press), and the platen moves at
 // most 0.2 m/s: without the hold the gyrations began with the platen at 26.5 mm (period 0.02 s) or 27.0 mm
 // (0.01 s), still closing on the stones at 2 mm per gyration of 0.01 s. Seated, gyration 0 is the pressed
-// specimen whatever the period (21.8 mm: the static press consolidates it 3 % further).
+// specimen whatever the period, the same bits (21.8 mm: the static press consolidates it 3 % further).
 TEST(Compact, GyrationsStartFromASeatedSpecimen) {
   const auto dir = scratchDir("compact_seated");
   json pressed = mediumMixture();
@@ -419,7 +445,7 @@ TEST(Compact, GyrationsStartFromASeatedSpecimen) {
     ASSERT_EQ(run.exit_code, 0) << run.output;
     EXPECT_NE(run.output.find("platen seated after"), std::string::npos) << run.output;
     const json summary = json::parse(clumpkit::test::readFile(sub / "out" / "summary.json"));
-    EXPECT_GT(summary["seated_after_s"].get<double>(), 0.25 * period);
+    EXPECT_GT(summary["seated_after_s"].get<double>(), 0.25 * clumpkit::compact::kPreparationPeriod);
     // The seat and the gyrations are counted and timed apart (benchmarks judge the cost per step on the
     // gyrations, whose steps do not depend on the specimen's height).
     const json& steps = summary["steps"];
@@ -445,7 +471,8 @@ TEST(Compact, GyrationsStartFromASeatedSpecimen) {
     EXPECT_NEAR(h[0], pressed_mm, 0.05 * pressed_mm) << "period " << period;
     heights.push_back(h);
   }
-  EXPECT_NEAR(heights[0][0], heights[1][0], 0.005 * pressed_mm);
+  // The seat's ramp and hold do not depend on the period: both gyrate the same seated specimen.
+  EXPECT_EQ(heights[0][0], heights[1][0]);
 }
 
 }  // namespace

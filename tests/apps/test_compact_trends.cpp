@@ -14,6 +14,7 @@
 #include <functional>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace {
 
@@ -51,29 +52,8 @@ std::pair<json, json> compactBoth(const std::string& name, const std::function<v
   return {compact(name + "_a", a), compact(name + "_b", b)};
 }
 
-// More binder fills more of the voids, so %Gmm rises at every count; that alone is the mass balance. What
-// the film should add: the richer mix densifies more under the gyrations (its %Gmm gains more from N = 0 to
-// N_des), and the film that holds the mastic is thicker.
-TEST(CompactTrends, SlowMoreBinderCompactsMoreEasily) {
-  const auto [a, b] = compactBoth(
-      "trend_binder", [](json& m) { m["volumetrics"]["binder_percent"] = 4.0; },
-      [](json& m) { m["volumetrics"]["binder_percent"] = 8.0; });
-  EXPECT_GT(gmmAtNdes(b), gmmAtNdes(a));
-  EXPECT_LE(gmmAtNdes(b), 100.0);
-  EXPECT_GT(b["mastic"]["film_thickness_mm"].get<double>(), a["mastic"]["film_thickness_mm"].get<double>());
-  auto gain = [](const json& summary) {
-    return summary["gmm_percent"]["n_des"].get<double>() - summary["gmm_percent"]["seated"].get<double>();
-  };
-  EXPECT_GT(gain(b), gain(a)) << "lean " << gain(a) << ", rich " << gain(b);
-}
-
-// A colder mix: its mastic is stiffer and more viscous, and compacts less. On the calibrated control
-// mixture (data/mixtures/tfhrc-control-100mm.json, real stones, 6 gyrations), against its own defaults:
-// a film cushion four times as stiff (E_f 100 MPa) gives less under the platen and under the gyrations, so
-// the specimen seats looser and gains less per gyration; a film ten times as viscous (1e4 Pa s at the
-// laboratory's rate) resists the squeeze and the sliding, and ends lower at N_des. (On the spheres of
-// filmMixture() neither held for the right reason: a specimen a few spheres high seats on its films.)
-TEST(CompactTrends, SlowStifferOrMoreViscousMasticCompactsLess) {
+/// The calibrated control mixture (data/mixtures/tfhrc-control-100mm.json, real stones) for 6 gyrations.
+json controlMixture() {
   const fs::path control = clumpkit::test::sourceDir() / "data" / "mixtures" / "tfhrc-control-100mm.json";
   std::ifstream control_file(control);
   json base = json::parse(control_file);
@@ -82,26 +62,64 @@ TEST(CompactTrends, SlowStifferOrMoreViscousMasticCompactsLess) {
   base["procedure"]["n_des"] = 6;
   base["procedure"]["n_max"] = 6;
   base["output"]["vtu"] = false;
-  json stiff = base, viscous = base;
-  stiff["mastic"]["modulus_kpa"] = 4.0 * 25000.0;
-  viscous["mastic"]["viscosity_pa_s"] = 10.0 * 1000.0;
-  // The same stones in every run: the shape library is converted once, its cache (keyed by mesh, fidelity
-  // and seed) copied to the other runs.
-  const fs::path root = scratchDir("trend_cold");
-  auto run = [&](const std::string& name, const json& mixture) {
+  return base;
+}
+
+/// Compacts each mixture in root/NAME, the first ("base") converting the shape library and the others
+/// taking a copy of its cache (keyed by mesh, fidelity and seed): the same stones in every run.
+std::vector<json> compactWithOneLibrary(const std::string& root_name,
+                                        const std::vector<std::pair<std::string, json>>& mixtures) {
+  const fs::path root = scratchDir(root_name);
+  std::vector<json> summaries;
+  for (const auto& [name, mixture] : mixtures) {
     const fs::path dir = root / name;
     fs::create_directories(dir / "out");
-    if (name != "base")
-      fs::copy(root / "base" / "out" / "shape_cache", dir / "out" / "shape_cache",
+    if (!summaries.empty())
+      fs::copy(root / mixtures.front().first / "out" / "shape_cache", dir / "out" / "shape_cache",
                fs::copy_options::recursive);
     const auto result =
         runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
     EXPECT_EQ(result.exit_code, 0) << name << ": " << result.output;
     std::ifstream in(dir / "out" / "summary.json");
-    return json::parse(in);
-  };
-  const json a = run("base", base), b = run("stiff", stiff), c = run("viscous", viscous);
-  auto seated = [](const json& summary) { return summary["gmm_percent"]["seated"].get<double>(); };
+    summaries.push_back(json::parse(in));
+  }
+  return summaries;
+}
+
+double seated(const json& summary) { return summary["gmm_percent"]["seated"].get<double>(); }
+
+// More binder fills more of the voids, so %Gmm rises at every count; that alone is the mass balance. What
+// the film should add: the richer mix densifies more under the gyrations (its %Gmm gains more from N = 0 to
+// N_des), and the film that holds the mastic is thicker. On the calibrated control mixture, 5.8 % binder
+// against 7.0 %. (On the spheres of filmMixture(), a specimen five spheres high, the gains of 6 gyrations
+// are within the noise of a stone rolling over another.)
+TEST(CompactTrends, SlowMoreBinderCompactsMoreEasily) {
+  json rich = controlMixture();
+  rich["volumetrics"]["binder_percent"] = 7.0;
+  const std::vector<json> runs =
+      compactWithOneLibrary("trend_binder", {{"base", controlMixture()}, {"rich", rich}});
+  const json &a = runs[0], &b = runs[1];
+  EXPECT_GT(gmmAtNdes(b), gmmAtNdes(a));
+  EXPECT_LE(gmmAtNdes(b), 100.0);
+  EXPECT_GT(b["mastic"]["film_thickness_mm"].get<double>(), a["mastic"]["film_thickness_mm"].get<double>());
+  auto gain = [](const json& summary) { return gmmAtNdes(summary) - seated(summary); };
+  EXPECT_GT(gain(b), gain(a)) << "base " << gain(a) << ", rich " << gain(b);
+}
+
+// A colder mix: its mastic is stiffer and more viscous, and compacts less. On the calibrated control
+// mixture, against its own defaults: a film cushion four times as stiff (E_f 100 MPa) gives less under the
+// platen and under the gyrations, so the specimen seats looser and gains less per gyration; a film ten
+// times as viscous (1e4 Pa s at the laboratory's rate) resists the squeeze and the sliding, and ends lower
+// at N_des. (On the spheres of filmMixture() neither held for the right reason: a specimen a few spheres
+// high seats on its films.)
+TEST(CompactTrends, SlowStifferOrMoreViscousMasticCompactsLess) {
+  const json base = controlMixture();
+  json stiff = base, viscous = base;
+  stiff["mastic"]["modulus_kpa"] = 4.0 * 25000.0;
+  viscous["mastic"]["viscosity_pa_s"] = 10.0 * 1000.0;
+  const std::vector<json> runs =
+      compactWithOneLibrary("trend_cold", {{"base", base}, {"stiff", stiff}, {"viscous", viscous}});
+  const json &a = runs[0], &b = runs[1], &c = runs[2];
   EXPECT_LT(gmmAtNdes(b), gmmAtNdes(a) - 0.5) << "default " << gmmAtNdes(a) << ", stiff " << gmmAtNdes(b);
   EXPECT_LT(seated(b), seated(a)) << "default " << seated(a) << ", stiff " << seated(b);
   EXPECT_LT(gmmAtNdes(b) - seated(b), gmmAtNdes(a) - seated(a));

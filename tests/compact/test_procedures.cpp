@@ -3,8 +3,9 @@
 // from each other in a frictionless mould. Settling stops once they rest on the floor (their centres one
 // radius up, not before the highest has had time to fall); the seated servo platen carries its target force
 // and the floor carries that plus the stones' weight; a static press reports the set pressure; gyrations
-// give one row a gyration and go on from where an earlier run stopped bit for bit; the settings say what is
-// wrong with them; a mastic film's gap walks to its target in steps of a tenth of its thinnest film.
+// give one row a gyration and go on from where an earlier run stopped bit for bit, the platen falling at
+// most its capped strain a gyration; the settings say what is wrong with them; a mastic film's gap walks to
+// its target in steps of a tenth of its thinnest film.
 #include <clumpkit/compact/mastic_film.hpp>
 #include <clumpkit/compact/procedures.hpp>
 
@@ -235,6 +236,45 @@ TEST(GyratoryProcedure, OneRowPerGyrationAndGoesOnFromAnEarlierRun) {
   for (int id = 0; id < kStones; ++id) EXPECT_EQ(split.world.position(id), whole.world.position(id)) << id;
 }
 
+// Pressed far harder than the spheres can bear in one turn, the platen falls as fast as the cap lets it:
+// max_strain_per_gyration of the height at each gyration's start (for ceil(period / dt) steps), whatever
+// the period; and a run split after the first gyration goes on with the same cap, bit for bit.
+TEST(GyratoryProcedure, PlatenFallsAtMostTheCappedStrainPerGyrationAtAnyPeriod) {
+  constexpr double kStrain = 0.05;
+  for (const double period : {0.004, 0.008}) {
+    Bed whole = bed(3.5e-3), split = bed(3.5e-3);
+    compact::Compactor a(whole.world, whole.mould, whole.platen), b(split.world, split.mould, split.platen);
+    ASSERT_TRUE(seat(a).seated);
+    ASSERT_TRUE(seat(b).seated);
+    whole.world.wall(whole.platen).def.servo_target_force = 1e3 * kForce;
+    split.world.wall(split.platen).def.servo_target_force = 1e3 * kForce;
+    compact::GyratoryProcedure::Settings s;
+    s.gyrations = 2;
+    s.period_s = period;
+    s.start = whole.world.time();
+    s.max_strain_per_gyration = kStrain;
+    const double fraction_of_period = std::ceil(period / kDt) * kDt / period;
+    double height = a.platenHeight();
+    const std::vector<compact::CompactionRow> rows = compact::GyratoryProcedure(s).run(a);
+    ASSERT_EQ(rows.size(), 2u);
+    for (const compact::CompactionRow& row : rows) {
+      const double fallen = height - row.height_mm * 1e-3;
+      // Within 1 %: the servo takes the new cap a step late (a step is 0.5 % of the shorter gyration).
+      EXPECT_NEAR(fallen, kStrain * height * fraction_of_period, 1e-2 * kStrain * height) << period;
+      EXPECT_LT(row.platen_pressure_kpa, 0.1 * 1e3 * kForce / (M_PI * kMould * kMould) * 1e-3);
+      height = row.height_mm * 1e-3;
+    }
+    // The procedure hands the platen back with the cap it found.
+    EXPECT_EQ(whole.world.wall(whole.platen).def.servo_max_speed, 0.2);
+    compact::GyratoryProcedure::Settings first = s;
+    first.gyrations = 1;
+    compact::GyratoryProcedure(first).run(b);
+    const std::vector<compact::CompactionRow> last = compact::GyratoryProcedure(s).run(b, 1);
+    ASSERT_EQ(last.size(), 1u);
+    EXPECT_EQ(last[0].height_mm, rows[1].height_mm) << period;
+  }
+}
+
 TEST(ProcedureSettings, ValidateSaysWhatIsWrong) {
   EXPECT_EQ(compact::SettleProcedure::Settings{}.validate(), "");
   EXPECT_EQ(compact::GyratoryProcedure::Settings{}.validate(), "");
@@ -254,6 +294,16 @@ TEST(ProcedureSettings, ValidateSaysWhatIsWrong) {
   gyrate.period_s = 0.0;
   EXPECT_NE(gyrate.validate().find("period_s"), std::string::npos) << gyrate.validate();
   EXPECT_THROW(compact::GyratoryProcedure{gyrate}, std::invalid_argument);
+  gyrate = {};
+  for (const double keep : {0.0, -1.0}) {  // the Compactor's cap stays
+    gyrate.max_strain_per_gyration = keep;
+    EXPECT_EQ(gyrate.validate(), "");
+  }
+  for (const double bad : {1.5, std::nan("")}) {
+    gyrate.max_strain_per_gyration = bad;
+    EXPECT_NE(gyrate.validate().find("max_strain_per_gyration"), std::string::npos) << gyrate.validate();
+    EXPECT_THROW(compact::GyratoryProcedure{gyrate}, std::invalid_argument);
+  }
 }
 
 TEST(MasticFilm, GapWalksToItsTargetATenthOfTheThinnestFilmEvery128Steps) {

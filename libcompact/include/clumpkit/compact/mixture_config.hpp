@@ -42,10 +42,18 @@ struct ProcedureConfig {
   double pressure_kpa = 600.0;
   double angle_deg = 1.25;
   double period_s = 0.01;  ///< one gyration; fast by default (docs/formats/mixture.md, "Gyration speed")
+  /// During the gyrations the servo platen moves at most this fraction of the specimen's height per
+  /// gyration (docs/formats/mixture.md, "The platen's speed").
+  double max_strain_per_gyration = 0.05;
   double ramp_s = 0.05, hold_s = 0.05;  ///< static: ramp to the pressure, then hold
   int load_steps = 50;                  ///< static: rows in compaction.csv
   int n_ini = 8, n_des = 100, n_max = 160;
 };
+
+/// s: the gyration period whose time scales the preparation takes (the settling's and the seat's film
+/// viscosity, the seat's load ramp) and a static press: the default period_s, so that the specimen seated
+/// before the first gyration is the same at any period_s.
+inline constexpr double kPreparationPeriod = ProcedureConfig{}.period_s;
 
 /// A laboratory compaction curve to compare with (and to draw over the simulated one): %Gmm against N.
 struct LaboratoryCurve {

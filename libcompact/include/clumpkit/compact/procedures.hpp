@@ -120,6 +120,11 @@ class GyratoryProcedure {
     /// gyration refuses a start before the world's time; going on from a checkpoint, the original start.
     double start = 0.0;
     double film_viscosity = -1.0;  ///< Pa s of the film during the gyrations; < 0: as it is
+    /// The servo platen's speed cap as a strain: at most this fraction of the height at a gyration's start
+    /// in that gyration (the cap follows period_s, so the period does not change it). run() sets the
+    /// platen's servo_max_speed to it at each gyration's start and restores the one it found at the end.
+    /// <= 0: the cap the Compactor's servoPlaten set, in m/s, throughout.
+    double max_strain_per_gyration = 0.0;
     std::string validate() const;
   };
 
