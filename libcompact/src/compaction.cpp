@@ -753,8 +753,8 @@ void summariseGyrations(nlohmann::json& summary, const ProcedureConfig& proc,
 
 /// A laboratory compactor holds its pressure in every gyration; the servo platen may fall behind, held by
 /// its speed cap while the specimen would consolidate faster, and then the curve lags. Names the gyrations
-/// whose mean pressure was below 95 % of the set one while the platen fell at its cap (within 2 %; empty
-/// if none): a shortfall with the platen below its cap is the servo's lag, not the cap's.
+/// (after row 0, the seat) whose mean pressure was below 95 % of the set one while the platen fell at its cap
+/// (within 2 %; empty if none): a shortfall with the platen below its cap is the servo's lag, not the cap's.
 std::string pressureHeldWarning(const ProcedureConfig& proc, const std::vector<CompactionRow>& rows) {
   constexpr double kHeld = 0.95, kAtCap = 0.98;
   int first = -1, last = -1, count = 0;
@@ -762,7 +762,7 @@ std::string pressureHeldWarning(const ProcedureConfig& proc, const std::vector<C
   for (size_t k = 1; k < rows.size(); ++k) {
     const CompactionRow& r = rows[k];
     const double cap_mm = proc.max_strain_per_gyration * rows[k - 1].height_mm;
-    if (r.gyration < 1 || !(r.platen_pressure_kpa < kHeld * proc.pressure_kpa) ||
+    if (!(r.platen_pressure_kpa < kHeld * proc.pressure_kpa) ||
         !(rows[k - 1].height_mm - r.height_mm >= kAtCap * cap_mm))
       continue;
     if (first < 0) first = r.gyration;
@@ -779,10 +779,10 @@ std::string pressureHeldWarning(const ProcedureConfig& proc, const std::vector<C
   char text[640];
   std::snprintf(
       text, sizeof text,
-      "the platen held less than 95 %% of %.0f kPa in %s (lowest %.0f kPa), falling at its speed cap "
+      "the platen held less than %.0f %% of %.0f kPa in %s (lowest %.0f kPa), falling at its speed cap "
       "procedure.max_strain_per_gyration (%.3g of the height a gyration): the specimen would have "
       "consolidated faster, and the curve lags there",
-      proc.pressure_kpa, span, lowest, proc.max_strain_per_gyration);
+      100.0 * kHeld, proc.pressure_kpa, span, lowest, proc.max_strain_per_gyration);
   return text;
 }
 

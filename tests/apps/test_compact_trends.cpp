@@ -32,14 +32,15 @@ json filmMixture() {
   return m;
 }
 
-/// Runs a mixture and returns summary.json.
-json compact(const std::string& name, const json& mixture) {
-  const auto dir = scratchDir(name);
+/// Runs a mixture in dir (its outputs in dir/out) and returns summary.json.
+json compactIn(const fs::path& dir, const json& mixture) {
   const auto result = runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
-  EXPECT_EQ(result.exit_code, 0) << name << ": " << result.output;
+  EXPECT_EQ(result.exit_code, 0) << dir.filename().string() << ": " << result.output;
   std::ifstream in(dir / "out" / "summary.json");
   return json::parse(in);
 }
+
+json compact(const std::string& name, const json& mixture) { return compactIn(scratchDir(name), mixture); }
 
 double gmmAtNdes(const json& summary) { return summary["gmm_percent"]["n_des"].get<double>(); }
 
@@ -77,11 +78,7 @@ std::vector<json> compactWithOneLibrary(const std::string& root_name,
     if (!summaries.empty())
       fs::copy(root / mixtures.front().first / "out" / "shape_cache", dir / "out" / "shape_cache",
                fs::copy_options::recursive);
-    const auto result =
-        runClumpkit("compact " + writeMixture(dir, mixture) + " -o " + (dir / "out").string());
-    EXPECT_EQ(result.exit_code, 0) << name << ": " << result.output;
-    std::ifstream in(dir / "out" / "summary.json");
-    summaries.push_back(json::parse(in));
+    summaries.push_back(compactIn(dir, mixture));
   }
   return summaries;
 }
